@@ -2,6 +2,12 @@
 //! per numbered defect (`dN_…`), and a table of bad inputs that must each
 //! end in a clear error (exit 1, or 2 for usage), never a panic, an abort,
 //! a partial output or exit 0.
+//!
+//! The second round's defects (issue 23, ids A1…C8) are in
+//! `reliability/round2.rs`, one or more tests per id (`a1_…`).
+
+#[path = "reliability/round2.rs"]
+mod round2;
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};

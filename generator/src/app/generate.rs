@@ -121,6 +121,14 @@ impl fmt::Display for Generated {
                 self.written.removed.join(", ")
             )?;
         }
+        if !self.written.refused.is_empty() {
+            writeln!(
+                f,
+                "  left alone {} manifest entries that are not regular files inside the folder: {}",
+                self.written.refused.len(),
+                self.written.refused.join(", ")
+            )?;
+        }
         for s in &plan.slaves {
             writeln!(
                 f,

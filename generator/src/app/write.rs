@@ -43,6 +43,10 @@ pub struct Written {
     pub dir: PathBuf,
     /// Files of the command's previous run that it no longer writes, removed.
     pub removed: Vec<String>,
+    /// Entries of the manifest that it no longer writes but that are not
+    /// regular files inside the folder (a symbolic link on the way, a FIFO):
+    /// left alone, each with the reason.
+    pub refused: Vec<String>,
 }
 
 impl fmt::Display for Written {
@@ -54,6 +58,14 @@ impl fmt::Display for Written {
                 " (removed {} stale: {})",
                 self.removed.len(),
                 self.removed.join(", ")
+            )?;
+        }
+        if !self.refused.is_empty() {
+            write!(
+                f,
+                " (left {} manifest entries alone, not regular files inside the folder: {})",
+                self.refused.len(),
+                self.refused.join(", ")
             )?;
         }
         Ok(())
@@ -76,12 +88,23 @@ pub fn write_files(dir: &Path, command: &str, files: &[OutputFile]) -> Result<Wr
         ));
     }
     let mut manifest = Manifest::read(dir)?;
-    let stale: Vec<String> = manifest
-        .of(command)
-        .into_iter()
-        .filter(|p| !new.contains(p.as_str()))
-        .filter(|p| dir.join(p).is_file())
-        .collect();
+    // A manifest is only text in the folder: whoever can write there can
+    // make it name anything. A stale entry is removed only when it is a
+    // regular file reached through real folders inside `dir`; a symbolic
+    // link anywhere on its way (or at its end), a FIFO or a device is left
+    // alone, so the clean-up can never delete outside the folder.
+    let mut stale = Vec::new();
+    let mut refused = Vec::new();
+    for p in manifest.of(command) {
+        if new.contains(p.as_str()) {
+            continue;
+        }
+        match entry_kind(dir, &p) {
+            Entry::Regular => stale.push(p),
+            Entry::Missing => {}
+            other => refused.push(format!("{p} ({})", other.why())),
+        }
+    }
     // Every conflict is found before anything is written.
     for f in files {
         check_target(dir, &f.path, &stale)?;
@@ -109,7 +132,66 @@ pub fn write_files(dir: &Path, command: &str, files: &[OutputFile]) -> Result<Wr
         files: files.len(),
         dir: dir.to_path_buf(),
         removed: stale,
+        refused,
     })
+}
+
+/// What a relative path of the folder leads to, without following any
+/// symbolic link.
+#[derive(Debug, PartialEq, Eq)]
+enum Entry {
+    /// A regular file, every folder on the way a real folder inside `dir`.
+    Regular,
+    /// Nothing there (or a part of the way is missing).
+    Missing,
+    /// A symbolic link on the way or at the end (that part of the path).
+    Link(String),
+    /// A folder at the end, or a file where a folder of the way must be.
+    Folder(String),
+    /// A FIFO, device or socket on the way or at the end, or a part that
+    /// cannot be looked at (that part, and why).
+    Special(String),
+}
+
+impl Entry {
+    /// Why the clean-up leaves it alone (for entries other than
+    /// `Regular` and `Missing`).
+    fn why(&self) -> String {
+        match self {
+            Entry::Regular | Entry::Missing => String::new(),
+            Entry::Link(p) => format!("`{p}` is a symbolic link"),
+            Entry::Folder(p) => format!("`{p}` is a folder or a file where a folder must be"),
+            Entry::Special(p) => format!("`{p}` is not a regular file"),
+        }
+    }
+}
+
+/// The kind of `dir/rel`, each part looked at with `symlink_metadata` so
+/// that no link is followed.
+fn entry_kind(dir: &Path, rel: &str) -> Entry {
+    let parts: Vec<&str> = rel.split('/').collect();
+    let mut p = dir.to_path_buf();
+    for (i, part) in parts.iter().enumerate() {
+        p.push(part);
+        let prefix = || parts[..=i].join("/");
+        let meta = match std::fs::symlink_metadata(&p) {
+            Ok(m) => m,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Entry::Missing,
+            Err(e) => return Entry::Special(format!("{}: {e}", prefix())),
+        };
+        let ft = meta.file_type();
+        let last = i + 1 == parts.len();
+        if ft.is_symlink() {
+            return Entry::Link(prefix());
+        }
+        match (last, ft.is_file(), ft.is_dir()) {
+            (true, true, _) => return Entry::Regular,
+            (_, _, true) if !last => {}
+            (_, true, _) | (_, _, true) => return Entry::Folder(prefix()),
+            _ => return Entry::Special(prefix()),
+        }
+    }
+    Entry::Missing
 }
 
 /// Write one file (its folder must exist): in full to a temporary file
@@ -178,7 +260,7 @@ fn stage_and_commit(
             .chain(std::iter::once(MANIFEST));
         for p in targets {
             let target = dir.join(p);
-            if target.is_file() {
+            if entry_kind(dir, p) == Entry::Regular {
                 move_file(target.clone(), old_dir.join(p), &mut scratch)?;
             }
             move_file(new_dir.join(p), target, &mut created)?;
@@ -244,6 +326,19 @@ fn check_target(dir: &Path, rel: &str, stale: &[String]) -> Result<()> {
         return Err(io_error(
             &target,
             "is a folder: cannot write the output file there (nothing was written)",
+        ));
+    }
+    // An output goes only into real folders inside `dir` and replaces only a
+    // regular file: through a link, the old file moved aside and removed
+    // would be one outside the folder.
+    if let e @ (Entry::Link(_) | Entry::Special(_)) = entry_kind(dir, rel) {
+        return Err(io_error(
+            &target,
+            &format!(
+                "cannot write the output file there: {}; gantrycomp writes only regular files \
+                 in real folders inside the output folder (nothing was written)",
+                e.why()
+            ),
         ));
     }
     let mut prefix = String::new();
