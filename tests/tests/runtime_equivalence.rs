@@ -98,6 +98,9 @@ fn exact_offset_um(
                         }
                     }
                 }
+                Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {
+                    unreachable!("the built-in plan has no effect terms")
+                }
             };
             let lever = t.lever.as_ref().map_or(1.0, |l| {
                 1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| q[a.index()]))

@@ -410,6 +410,14 @@ pub enum LoweringError {
     /// A term names a table that is not in the plan.
     #[error("plan cannot run on the runtime: a term names table {0}, which does not exist")]
     TableIndex(usize),
+    /// A term of a kind this target cannot evaluate.
+    #[error("plan cannot run on the {target}: {what}")]
+    Unsupported {
+        /// The target (the runtime, a controller export).
+        target: &'static str,
+        /// What it cannot hold.
+        what: &'static str,
+    },
     /// The runtime's own validation rejects the laid-out plan.
     #[error("plan cannot run on the runtime: {0}")]
     Runtime(gantrycomp_runtime::PlanError),

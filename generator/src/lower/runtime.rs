@@ -271,7 +271,19 @@ fn terms_and_slaves(
                     u16::try_from(*table).map_err(|_| LoweringError::TableIndex(*table))?,
                 ),
                 Source::Constant { value } => rt::Source::Constant(*value),
+                Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {
+                    return Err(LoweringError::Unsupported {
+                        target: "runtime",
+                        what: "periodic, 2-D and time tables",
+                    })
+                }
             };
+            if t.input.is_some() {
+                return Err(LoweringError::Unsupported {
+                    target: "runtime",
+                    what: "velocity and temperature inputs",
+                });
+            }
             let (a, b, axis) = lever_factors(t.gain, t.lever.as_ref());
             terms.push(rt::Term { source, a, b, axis });
         }

@@ -119,6 +119,10 @@ pub fn build_plan(model: &ErrorModel, machine: &Machine) -> Result<CompensationP
         tables,
         slaves,
         unmodelled: model.unmodelled.clone(),
+        temperatures: Vec::new(),
+        periodic_tables: Vec::new(),
+        tables_2d: Vec::new(),
+        time_tables: Vec::new(),
     })
 }
 
@@ -191,6 +195,8 @@ impl Builder<'_> {
                 source,
                 gain: 1.0,
                 lever: None,
+                input: None,
+                effect: None,
             });
         }
         for w in wants(axis, self.machine.tool.offset_mm) {
@@ -218,6 +224,8 @@ impl Builder<'_> {
                 source,
                 gain: w.gain,
                 lever: w.lever,
+                input: None,
+                effect: None,
             });
         }
         Ok(Some(Slave {

@@ -17,6 +17,26 @@
 //! followed by the supervision of `limits` (clamp, slew). `q` are the virtual
 //! master positions X, Y, Z in mm.
 //!
+//! Format 2 adds the terms of the effects a diagnosis found (`generate
+//! --effects`), each an optional part, so that a format-1 plan reads
+//! unchanged:
+//!
+//! ```text
+//! term = gain · v(term) · lever(term) · input(term)
+//!   v(term)     = a position table, a constant, a periodic table of one
+//!                 screw lead at q[master] (modulo the lead), a 2-D table at
+//!                 (q[a], q[b]) (bilinear), or a table over the time since
+//!                 power-on t_on (s), each held at its ends
+//!   input(term) = 1                                  without an input
+//!               = v_cmd[axis] · 10⁻³                 velocity (mm/min → m/min)
+//!               = T[sensor] − reference_c            temperature rise (K)
+//! ```
+//!
+//! The commanded master velocity `v_cmd` (mm/min) is what the non-delay
+//! scheme knows before the axis moves; a temperature that is not finite or
+//! lies outside its input's range is replaced by the last valid one (the
+//! runtime's hold, with a status bit).
+//!
 //! Own-axis positioning errors are compensated by *inverse* tables: the
 //! command `c` with `c + e(c)·10⁻³ = q` is solved at each node, so the drive
 //! ends where the master says, not where `q − e(q)` would put it. Each X drive
@@ -31,6 +51,9 @@ use serde::{Deserialize, Serialize};
 
 /// Version of the `plan.json` layout.
 pub const PLAN_FORMAT_VERSION: u32 = 1;
+
+/// Most temperature inputs a plan may have (one per drive).
+pub const MAX_TEMPERATURES: usize = 4;
 
 /// How a table's values relate to its component.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -188,6 +211,136 @@ pub enum Source {
         /// The value.
         value: f64,
     },
+    /// A periodic table, by index into [`CompensationPlan::periodic_tables`]
+    /// (format 2).
+    Periodic {
+        /// Index of the table.
+        table: usize,
+    },
+    /// A two-dimensional table, by index into
+    /// [`CompensationPlan::tables_2d`] (format 2).
+    Table2d {
+        /// Index of the table.
+        table: usize,
+    },
+    /// A table over the time since power-on, by index into
+    /// [`CompensationPlan::time_tables`] (format 2).
+    TimeTable {
+        /// Index of the table.
+        table: usize,
+    },
+}
+
+/// A machine input, besides the master positions, that multiplies a term
+/// (format 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", tag = "type")]
+pub enum Input {
+    /// The commanded velocity of a master axis in m/min: `v_cmd[axis] ·
+    /// 10⁻³` with `v_cmd` in mm/min (a servo lag `k` in µm per m/min
+    /// times it gives µm).
+    Velocity {
+        /// The master axis.
+        axis: Axis,
+    },
+    /// The temperature rise `T[sensor] − reference_c`, K (an expansion
+    /// coefficient in µm/m/K times a lever in m times it gives µm).
+    Temperature {
+        /// Index into [`CompensationPlan::temperatures`].
+        sensor: usize,
+        /// Temperature at which the term is 0, °C.
+        reference_c: f64,
+    },
+}
+
+/// A temperature input of the machine (format 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TemperatureInput {
+    /// Identifier, unique in the plan, safe for every target language
+    /// (`MACHINE`, `X1`, …).
+    pub name: String,
+    /// Lowest valid reading, °C; a reading below it is held (status bit).
+    pub min_c: f64,
+    /// Highest valid reading, °C; a reading above it is held (status bit).
+    pub max_c: f64,
+    /// The value used until the first valid reading, °C (the reference of
+    /// its terms, so that they start at 0).
+    pub initial_c: f64,
+}
+
+/// A table of one period of a position error along one master axis: the
+/// value at `q` is the table's at `(q − origin_mm) mod lead_mm`. A screw's
+/// periodic error takes a few points per lead instead of a fine table
+/// over the whole travel (format 2).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PeriodicTable {
+    /// Identifier, unique among all tables of the plan, safe for every
+    /// target language.
+    pub name: String,
+    /// The component whose error it holds (the drive's positioning).
+    pub component: Component,
+    /// The master axis.
+    pub master: Axis,
+    /// The period, mm (> 0).
+    pub lead_mm: f64,
+    /// Position of the first value, mm; at most the lowest master position
+    /// (so that `(q − origin_mm) / lead_mm ≥ 0` over the stroke).
+    pub origin_mm: f64,
+    /// Interpolation: linear or cubic (Hermite, periodic slopes).
+    pub interpolation: CamInterpolation,
+    /// Values at `origin_mm + i · lead_mm / n`, `i = 0 … n − 1`, µm; the
+    /// value after the last is the first.
+    pub values: Vec<f64>,
+    /// First derivatives at the points, µm per mm (cubic).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub slopes: Vec<f64>,
+    /// Proven bound on |interpolation − exact periodic curve|, µm.
+    pub interp_bound: f64,
+}
+
+/// A table over two master axes on a rectangular equidistant grid,
+/// interpolated bilinearly and held at its edges (format 2): e.g. the Z
+/// offset of a crossbeam sag that depends on where the saddle (y) and the
+/// gantry (x) stand.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Table2d {
+    /// Identifier, unique among all tables of the plan, safe for every
+    /// target language.
+    pub name: String,
+    /// The tool-centre component it compensates (`TZ` for a sag).
+    pub component: Component,
+    /// The two master axes (different). Node `(i, j)` is at `start_mm[0] +
+    /// i · spacing_mm[0]` along `masters[0]` and `start_mm[1] + j ·
+    /// spacing_mm[1]` along `masters[1]`; its value is `values[i + j ·
+    /// len[0]]` (the first axis's index runs fastest).
+    pub masters: [Axis; 2],
+    /// Position of the first node along each axis, mm.
+    pub start_mm: [f64; 2],
+    /// Node spacing along each axis, mm (> 0).
+    pub spacing_mm: [f64; 2],
+    /// Nodes along each axis (≥ 2 each).
+    pub len: [usize; 2],
+    /// Values at the nodes, µm (`len[0] · len[1]` of them).
+    pub values: Vec<f64>,
+    /// Proven bound on |bilinear interpolation − exact surface|, µm.
+    pub interp_bound: f64,
+}
+
+/// A table over the time since power-on `t_on` (s) on an equidistant grid
+/// from 0, interpolated linearly and held at its last value (format 2):
+/// e.g. the warm-up `1 − e^(−t_on/τ)` of a thermal growth without a
+/// temperature sensor.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct TimeTable {
+    /// Identifier, unique among all tables of the plan, safe for every
+    /// target language.
+    pub name: String,
+    /// Spacing of the values, s (> 0); value `i` is at `i · spacing_s`.
+    pub spacing_s: f64,
+    /// Values (dimensionless factors or µm, as the term says).
+    pub values: Vec<f64>,
+    /// Proven bound on |interpolation − exact curve|, in the unit of the values.
+    pub interp_bound: f64,
 }
 
 /// A lever arm `offset_mm + q[axis]` (mm) multiplying an angle.
@@ -206,10 +359,17 @@ pub struct Term {
     pub component: Component,
     /// Its value.
     pub source: Source,
-    /// Dimensionless factor (±1 here).
+    /// Dimensionless factor (±1 for the geometric terms).
     pub gain: f64,
     /// Lever arm for angles; `None` for linear terms.
     pub lever: Option<Lever>,
+    /// A machine input multiplying the term (format 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub input: Option<Input>,
+    /// The effect of the effects file the term compensates (its contract
+    /// name, e.g. `servo_lag`); absent for the geometric terms (format 2).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effect: Option<String>,
 }
 
 /// A slave drive coupled to a virtual master axis.
@@ -271,6 +431,129 @@ pub struct CompensationPlan {
     pub slaves: Vec<Slave>,
     /// Geometric components without data (compensated as zero).
     pub unmodelled: Vec<Component>,
+    /// Temperature inputs (format 2; empty: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub temperatures: Vec<TemperatureInput>,
+    /// Periodic tables (format 2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub periodic_tables: Vec<PeriodicTable>,
+    /// Two-dimensional tables (format 2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub tables_2d: Vec<Table2d>,
+    /// Tables over the time since power-on (format 2).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub time_tables: Vec<TimeTable>,
+}
+
+/// The machine state a plan is evaluated at: what the runtime receives each
+/// cycle, besides the clock.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanInputs {
+    /// Master positions X, Y, Z, mm.
+    pub q_mm: [f64; 3],
+    /// Commanded master velocities, mm/min (their signs choose the
+    /// direction tables, outside the hysteresis band).
+    pub v_mm_min: [f64; 3],
+    /// The directions the direction-dependent tables are read in (true:
+    /// `−`), as the runtime's hysteresis chose them.
+    pub reverse: [bool; 3],
+    /// Temperatures, °C, per [`CompensationPlan::temperatures`] (valid
+    /// readings; the runtime holds invalid ones before they get here).
+    pub temp_c: [f64; MAX_TEMPERATURES],
+    /// Time since power-on, s (≥ 0).
+    pub t_on_s: f64,
+}
+
+impl PlanInputs {
+    /// Positions only, at rest, moving `+`, at every temperature input's
+    /// initial value (so that temperature terms are 0) and at power-on: the
+    /// state of a format-1 plan.
+    pub fn at(plan: &CompensationPlan, q_mm: [f64; 3]) -> PlanInputs {
+        let mut temp_c = [0.0; MAX_TEMPERATURES];
+        for (t, input) in temp_c.iter_mut().zip(&plan.temperatures) {
+            *t = input.initial_c;
+        }
+        PlanInputs {
+            q_mm,
+            v_mm_min: [0.0; 3],
+            reverse: [false; 3],
+            temp_c,
+            t_on_s: 0.0,
+        }
+    }
+}
+
+impl PeriodicTable {
+    /// The value at `q_mm` (the reference semantics: the phase
+    /// `(q − origin) / lead` reduced to `[0, 1)`, then the segment of `n`).
+    pub fn interpolate(&self, q_mm: f64) -> f64 {
+        let n = self.values.len();
+        if n == 0 || !q_mm.is_finite() {
+            return self.values.first().copied().unwrap_or(0.0);
+        }
+        let u = ((q_mm - self.origin_mm) / self.lead_mm).rem_euclid(1.0) * n as f64;
+        let k = (u.floor() as usize).min(n - 1);
+        let t = u - k as f64;
+        let k1 = (k + 1) % n;
+        let (p0, p1) = (self.values[k], self.values[k1]);
+        match self.interpolation {
+            CamInterpolation::Cubic => {
+                let h = self.lead_mm / n as f64;
+                let (d0, d1) = (self.slopes[k] * h, self.slopes[k1] * h);
+                let a2 = 3.0 * (p1 - p0) - 2.0 * d0 - d1;
+                let a3 = 2.0 * (p0 - p1) + d0 + d1;
+                p0 + t * (d0 + t * (a2 + t * a3))
+            }
+            _ => p0 + t * (p1 - p0),
+        }
+    }
+}
+
+impl Table2d {
+    /// The bilinear value at `(a_mm, b_mm)` along `masters`, held at the
+    /// edges (the reference semantics).
+    pub fn interpolate(&self, a_mm: f64, b_mm: f64) -> f64 {
+        let cell = |x: f64, k: usize| -> (usize, f64) {
+            let n = self.len[k];
+            let u = (x - self.start_mm[k]) / self.spacing_mm[k];
+            if u.is_nan() || u <= 0.0 {
+                return (0, 0.0);
+            }
+            if u >= (n - 1) as f64 {
+                return (n - 2, 1.0);
+            }
+            let i = (u.floor() as usize).min(n - 2);
+            (i, u - i as f64)
+        };
+        let (i, s) = cell(a_mm, 0);
+        let (j, t) = cell(b_mm, 1);
+        let n0 = self.len[0];
+        let v = |i: usize, j: usize| self.values[i + j * n0];
+        let lo = v(i, j) + s * (v(i + 1, j) - v(i, j));
+        let hi = v(i, j + 1) + s * (v(i + 1, j + 1) - v(i, j + 1));
+        lo + t * (hi - lo)
+    }
+}
+
+impl TimeTable {
+    /// The value at `t_s`, linear, held at 0 before and at the last value
+    /// after the table (the reference semantics).
+    pub fn interpolate(&self, t_s: f64) -> f64 {
+        let n = self.values.len();
+        if n == 0 {
+            return 0.0;
+        }
+        let u = t_s / self.spacing_s;
+        if u.is_nan() || u <= 0.0 {
+            return self.values[0];
+        }
+        if u >= (n - 1) as f64 {
+            return self.values[n - 1];
+        }
+        let i = (u.floor() as usize).min(n - 2);
+        let f = u - i as f64;
+        self.values[i] + f * (self.values[i + 1] - self.values[i])
+    }
 }
 
 impl CompensationPlan {
@@ -293,20 +576,53 @@ impl CompensationPlan {
         self.term_um_in(t, q_mm, [false; 3])
     }
 
-    /// One term's contribution, µm, in the directions `reverse`.
+    /// One term's contribution, µm, in the directions `reverse`, at rest,
+    /// at power-on and at the temperature inputs' initial values.
     pub fn term_um_in(&self, t: &Term, q_mm: [f64; 3], reverse: [bool; 3]) -> f64 {
+        let mut inputs = PlanInputs::at(self, q_mm);
+        inputs.reverse = reverse;
+        self.term_um_at(t, &inputs)
+    }
+
+    /// One term's contribution at a machine state, µm (the reference
+    /// semantics of every backend).
+    pub fn term_um_at(&self, t: &Term, inputs: &PlanInputs) -> f64 {
+        let q_mm = inputs.q_mm;
         let v = match &t.source {
             Source::Table { table } => {
                 let tab = &self.tables[*table];
                 let m = tab.master.index();
-                tab.interpolate_in(q_mm[m], reverse[m])
+                tab.interpolate_in(q_mm[m], inputs.reverse[m])
             }
             Source::Constant { value } => *value,
+            Source::Periodic { table } => {
+                let tab = &self.periodic_tables[*table];
+                tab.interpolate(q_mm[tab.master.index()])
+            }
+            Source::Table2d { table } => {
+                let tab = &self.tables_2d[*table];
+                let [a, b] = tab.masters;
+                tab.interpolate(q_mm[a.index()], q_mm[b.index()])
+            }
+            Source::TimeTable { table } => self.time_tables[*table].interpolate(inputs.t_on_s),
         };
         let lever = t.lever.as_ref().map_or(1.0, |l| {
             1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| q_mm[a.index()]))
         });
-        t.gain * v * lever
+        let input = match &t.input {
+            None => 1.0,
+            Some(Input::Velocity { axis }) => 1e-3 * inputs.v_mm_min[axis.index()],
+            Some(Input::Temperature {
+                sensor,
+                reference_c,
+            }) => inputs.temp_c[*sensor] - reference_c,
+        };
+        t.gain * v * lever * input
+    }
+
+    /// Offset of slave `s` at a machine state, µm, before supervision.
+    pub fn offset_um_at(&self, s: &Slave, inputs: &PlanInputs) -> f64 {
+        s.terms.iter().map(|t| self.term_um_at(t, inputs)).sum()
     }
 
     /// Commands (mm) of all slaves at master positions `q_mm`, without supervision.

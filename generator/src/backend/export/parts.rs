@@ -186,6 +186,13 @@ pub fn split(
                 Source::Constant { value } => {
                     split_constant_term(&mut parts, machine, s.master, t, *value, own_c);
                 }
+                Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {
+                    return Err(crate::core::error::LoweringError::Unsupported {
+                        target: "controller exports",
+                        what: "periodic, 2-D and time tables",
+                    }
+                    .into())
+                }
             }
         }
         out.push(parts);
