@@ -18,6 +18,7 @@
 //! All quantities are in the project's units (µm, µrad, mm, mm/min, s, °C).
 
 pub mod abbe;
+pub mod file;
 pub mod pitch;
 pub mod racking;
 pub mod reversal;

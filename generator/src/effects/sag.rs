@@ -14,6 +14,22 @@ pub enum SagShape {
 }
 
 impl SagShape {
+    /// Every shape.
+    pub const ALL: [SagShape; 2] = [SagShape::Parabola, SagShape::PointLoad];
+
+    /// Its name in the effects file.
+    pub fn key(self) -> &'static str {
+        match self {
+            SagShape::Parabola => "parabola",
+            SagShape::PointLoad => "point_load",
+        }
+    }
+
+    /// The shape of an effects-file name.
+    pub fn from_key(key: &str) -> Option<SagShape> {
+        SagShape::ALL.into_iter().find(|s| s.key() == key)
+    }
+
     /// The shape at `u` (clamped to the span).
     pub fn at(self, u: f64) -> f64 {
         let u = u.clamp(0.0, 1.0);
