@@ -376,6 +376,9 @@ pub enum PlanError {
         /// Why, in words.
         message: String,
     },
+    /// An effect of the effects file that the plan cannot hold.
+    #[error("{0}")]
+    Effect(String),
 }
 
 /// Why a plan cannot be laid out for the runtime (`lower`).

@@ -30,6 +30,25 @@ impl SagShape {
         SagShape::ALL.into_iter().find(|s| s.key() == key)
     }
 
+    /// `max |d²shape/du²|` over the span.
+    pub fn max_second_derivative(self) -> f64 {
+        match self {
+            // −8 everywhere.
+            SagShape::Parabola => 8.0,
+            // 16·(2 − 12u + 12u²): 32 at the ends, −16 at mid-span.
+            SagShape::PointLoad => 32.0,
+        }
+    }
+
+    /// `|d shape/du|` at the ends of the span: the slope jump where the
+    /// shape is held beyond them.
+    pub fn end_slope(self) -> f64 {
+        match self {
+            SagShape::Parabola => 4.0,
+            SagShape::PointLoad => 0.0,
+        }
+    }
+
     /// The shape at `u` (clamped to the span).
     pub fn at(self, u: f64) -> f64 {
         let u = u.clamp(0.0, 1.0);

@@ -5,9 +5,11 @@
 use super::ir::*;
 use super::table::{build_table, table_name};
 use crate::core::components::{Axis, Component};
-use crate::core::error::Result;
+use crate::core::error::{PlanError, Result};
 use crate::core::machine::Machine;
+use crate::effects::file::Compensation;
 use crate::model::{ComponentModel, Directions, ErrorModel};
+use std::collections::BTreeMap;
 
 /// A term before the table it needs is built.
 struct Want {
@@ -72,13 +74,42 @@ fn wants(direction: Axis, t: [f64; 3]) -> Vec<Want> {
     }
 }
 
+/// The effects of an effects file that a plan adds to the fitted model.
+#[derive(Debug, Clone, Copy)]
+pub struct EffectSet<'a> {
+    /// The effects (each the error beyond the calibrated model).
+    pub effects: &'a [Compensation],
+    /// Valid range of the temperature inputs, °C.
+    pub temperature_range_c: [f64; 2],
+}
+
+impl EffectSet<'_> {
+    /// No effects.
+    pub const NONE: EffectSet<'static> = EffectSet {
+        effects: &[],
+        temperature_range_c: crate::effects::file::DEFAULT_TEMPERATURE_RANGE_C,
+    };
+}
+
 /// Build the plan of `model` for `machine`. Pure: same inputs, same plan.
 pub fn build_plan(model: &ErrorModel, machine: &Machine) -> Result<CompensationPlan> {
+    build_plan_with(model, machine, &EffectSet::NONE)
+}
+
+/// [`build_plan`] with the terms of `effects` (see [`super::effects`]).
+pub fn build_plan_with(
+    model: &ErrorModel,
+    machine: &Machine,
+    effects: &EffectSet<'_>,
+) -> Result<CompensationPlan> {
     use Component::*;
+    let abbe = super::effects::abbe_lever_mm(effects.effects);
     let mut b = Builder {
         model,
         machine,
         tables: Vec::new(),
+        shifts: super::effects::own_shifts(effects.effects),
+        tool_offset_mm: std::array::from_fn(|k| machine.tool.offset_mm[k] + abbe[k]),
     };
     let drives = [
         ("X1", Axis::X, EXX1),
@@ -92,9 +123,15 @@ pub fn build_plan(model: &ErrorModel, machine: &Machine) -> Result<CompensationP
             slaves.push(s);
         }
     }
-    let tables = sort_tables(b.tables, &mut slaves);
-    for s in &mut slaves {
-        s.interp_bound_um = interp_bound_um(s, &tables, machine);
+    let mut direct = BTreeMap::new();
+    for c in super::effects::direct_tables(effects.effects) {
+        let Some(i) = b.table_index(c, TableKind::Direct)? else {
+            return Err(PlanError::Effect(format!(
+                "the effects need the calibrated curve of {c}, which the data do not hold"
+            ))
+            .into());
+        };
+        direct.insert(c, i);
     }
     let masters = Axis::ALL
         .iter()
@@ -103,7 +140,7 @@ pub fn build_plan(model: &ErrorModel, machine: &Machine) -> Result<CompensationP
             stroke_mm: machine.axes.get(axis).stroke_mm,
         })
         .collect();
-    Ok(CompensationPlan {
+    let mut plan = CompensationPlan {
         format_version: PLAN_FORMAT_VERSION,
         machine: machine.name.clone(),
         cycle_time_s: machine.plc.cycle_time_s,
@@ -116,14 +153,27 @@ pub fn build_plan(model: &ErrorModel, machine: &Machine) -> Result<CompensationP
         drive_centre_y_mm: machine.gantry.drive_centre_y_mm,
         tool_offset_mm: machine.tool.offset_mm,
         masters,
-        tables,
+        tables: Vec::new(),
         slaves,
         unmodelled: model.unmodelled.clone(),
         temperatures: Vec::new(),
         periodic_tables: Vec::new(),
         tables_2d: Vec::new(),
         time_tables: Vec::new(),
-    })
+    };
+    super::effects::add_terms(
+        &mut plan,
+        effects.effects,
+        machine,
+        effects.temperature_range_c,
+        &direct,
+    )?;
+    plan.tables = sort_tables(b.tables, &mut plan.slaves);
+    for i in 0..plan.slaves.len() {
+        let bound = interp_bound_um(&plan.slaves[i], &plan, machine);
+        plan.slaves[i].interp_bound_um = bound;
+    }
+    Ok(plan)
 }
 
 /// The tables built so far while the slaves' terms are collected.
@@ -131,6 +181,12 @@ struct Builder<'a> {
     model: &'a ErrorModel,
     machine: &'a Machine,
     tables: Vec<Table>,
+    /// Extra error per direction `[+, −]` (µm) of positioning components,
+    /// from the effects, added before their inverse tables are built.
+    shifts: BTreeMap<Component, [f64; 2]>,
+    /// The tool offset of the angle × lever terms, mm (the machine's plus
+    /// the effects' missing levers).
+    tool_offset_mm: [f64; 3],
 }
 
 impl Builder<'_> {
@@ -141,8 +197,8 @@ impl Builder<'_> {
     }
 
     /// Whether a component's model is one number in both directions.
-    fn constant(&self, m: &ComponentModel) -> bool {
-        m.curve.coeffs.len() == 1 && self.directional(m).is_none()
+    fn constant(&self, c: Component, m: &ComponentModel) -> bool {
+        m.curve.coeffs.len() == 1 && self.directional(m).is_none() && !self.shifts.contains_key(&c)
     }
 
     /// The index of the table of `c` (built on first use), or `None` if `c`
@@ -156,10 +212,21 @@ impl Builder<'_> {
             return Ok(None);
         };
         let machine = self.machine;
-        let table = match self.directional(m) {
-            Some(d) => {
-                let mut f = build_table(c, kind, &d.forward, axis, machine)?;
-                let r = build_table(c, kind, &d.reverse, axis, machine)?;
+        let shift = match kind {
+            TableKind::Inverse => self.shifts.get(&c).copied(),
+            TableKind::Direct => None,
+        };
+        let curves = match (self.directional(m), shift) {
+            (Some(d), s) => Some((d.forward.clone(), d.reverse.clone(), s.unwrap_or([0.0; 2]))),
+            (None, Some(s)) => Some((m.curve.clone(), m.curve.clone(), s)),
+            (None, None) => None,
+        };
+        let table = match curves {
+            Some((mut fwd, mut rev, [sf, sr])) => {
+                fwd.coeffs[0] += sf;
+                rev.coeffs[0] += sr;
+                let mut f = build_table(c, kind, &fwd, axis, machine)?;
+                let r = build_table(c, kind, &rev, axis, machine)?;
                 f.interp_bound = f.interp_bound.max(r.interp_bound);
                 f.reverse = Some(ReverseValues {
                     values: r.values,
@@ -179,7 +246,7 @@ impl Builder<'_> {
     fn slave(&mut self, name: &str, axis: Axis, own: Component) -> Result<Option<Slave>> {
         let mut terms = Vec::new();
         if let Some(m) = self.model.components.get(&own) {
-            let source = if self.constant(m) {
+            let source = if self.constant(own, m) {
                 // A constant error e: c + e·10⁻³ = q exactly at c = q − e·10⁻³.
                 Source::Constant {
                     value: -m.curve.coeffs[0],
@@ -199,7 +266,7 @@ impl Builder<'_> {
                 effect: None,
             });
         }
-        for w in wants(axis, self.machine.tool.offset_mm) {
+        for w in wants(axis, self.tool_offset_mm) {
             if w.lever
                 .as_ref()
                 .is_some_and(|l| l.axis.is_none() && l.offset_mm == 0.0)
@@ -209,7 +276,7 @@ impl Builder<'_> {
             let Some(m) = self.model.components.get(&w.component) else {
                 continue;
             };
-            let source = if self.constant(m) || w.component.moving_axis().is_none() {
+            let source = if self.constant(w.component, m) || w.component.moving_axis().is_none() {
                 Source::Constant {
                     value: m.curve.eval(0.0),
                 }
@@ -256,14 +323,16 @@ fn sort_tables(tables: Vec<Table>, slaves: &mut [Slave]) -> Vec<Table> {
 
 /// Bound on |offset − first-order model offset| of slave `s` from table
 /// interpolation over the strokes, µm.
-fn interp_bound_um(s: &Slave, tables: &[Table], machine: &Machine) -> f64 {
+fn interp_bound_um(s: &Slave, plan: &CompensationPlan, machine: &Machine) -> f64 {
     let mut bound = 0.0;
     for t in &s.terms {
         if let Source::Table { table } = &t.source {
             let lever_max = t.lever.as_ref().map_or(1.0, |l| {
                 1e-3 * (l.offset_mm.abs() + l.axis.map_or(0.0, |a| machine.axes.get(a).stroke_mm))
             });
-            bound += t.gain.abs() * tables[*table].interp_bound * lever_max;
+            bound += t.gain.abs() * plan.tables[*table].interp_bound * lever_max;
+        } else {
+            bound += super::effects::bound_um(plan, t, machine);
         }
     }
     bound

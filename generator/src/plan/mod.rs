@@ -7,11 +7,12 @@
 
 pub mod bounds;
 mod build;
+mod effects;
 pub mod inverse;
 pub mod ir;
 pub mod resample;
 pub mod table;
 
 pub use crate::core::error::PlanError;
-pub use build::build_plan;
+pub use build::{build_plan, build_plan_with, EffectSet};
 pub use ir::*;
