@@ -34,6 +34,10 @@ pub struct GenerateRequest<'a> {
     /// The Structured Text dialect(s) of the PLC code; `None`: the
     /// machine's `plc.st_dialect`.
     pub st_dialect: Option<StDialect>,
+    /// Effects file whose compensation the plan adds (what `diagnose
+    /// --effects-out` wrote), replacing the machine's `[effects] file`;
+    /// `None`: the machine's, if any.
+    pub effects: Option<&'a Path>,
 }
 
 /// What was generated: the model and plan, and where they went.
@@ -47,6 +51,9 @@ pub struct Generated {
     pub plan: CompensationPlan,
     /// Whether the machine builds reverse tables where the directions differ.
     pub direction_tables: bool,
+    /// The effects whose compensation the plan holds, in file order, with
+    /// the file they came from.
+    pub effects: Option<crate::effects::file::EffectsFile>,
     /// The files written.
     pub written: Written,
     /// What each controller export holds.
@@ -60,7 +67,9 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         Some(d) => Templates::from_dir(d)?,
         None => Templates::builtin()?,
     };
-    let mut planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read)?;
+    let inputs = pipeline::load_from(req.machine, req.measured, &req.read)?;
+    let effects = super::effects::load(req.machine, &inputs.machine, req.effects)?;
+    let mut planned = inputs.plan_with_effects(req.read.warn, effects)?;
     if let Some(names) = req.export {
         export::resolve(names).map_err(|e| Error::Usage(format!("--export: {e}")))?;
         planned.machine.export.controllers = names.to_vec();
@@ -80,6 +89,7 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         model: planned.model,
         plan: planned.plan,
         direction_tables: planned.machine.compensation.direction_tables,
+        effects: planned.effects,
         written,
         exports,
     })
@@ -127,6 +137,22 @@ impl fmt::Display for Generated {
                 "  left alone {} manifest entries that are not regular files inside the folder: {}",
                 self.written.refused.len(),
                 self.written.refused.join(", ")
+            )?;
+        }
+        if let Some(e) = &self.effects {
+            writeln!(
+                f,
+                "  effects of {}: {}",
+                e.path.display(),
+                if e.entries.is_empty() {
+                    "none".to_string()
+                } else {
+                    e.entries
+                        .iter()
+                        .map(|x| x.effect.summary())
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                }
             )?;
         }
         for s in &plan.slaves {

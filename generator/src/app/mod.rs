@@ -6,6 +6,7 @@
 
 pub mod convert;
 pub mod diagnose;
+pub mod effects;
 pub mod eval;
 pub mod fit;
 pub mod generate;

@@ -8,9 +8,10 @@ use crate::backend::{self, Backend, OutputFile, RenderContext};
 use crate::core::components::Axis;
 use crate::core::error::{show, Error, Result};
 use crate::core::machine::{self, Machine};
+use crate::effects::file::EffectsFile;
 use crate::input::{self, Measurements, ReadOptions, Source, Warning};
 use crate::model::ErrorModel;
-use crate::plan::{build_plan, CompensationPlan};
+use crate::plan::{build_plan_with, CompensationPlan, EffectSet};
 use std::path::Path;
 
 /// Read a machine file, or the built-in machine for `None`; valid for every
@@ -121,6 +122,8 @@ pub struct Planned {
     pub model: ErrorModel,
     /// The compensation plan.
     pub plan: CompensationPlan,
+    /// The effects file whose compensation the plan holds, if any.
+    pub effects: Option<EffectsFile>,
 }
 
 impl Inputs {
@@ -135,6 +138,18 @@ impl Inputs {
     /// fit's own spread are errors: either would give a different plan
     /// without a word.
     pub fn plan_with(self, warn: &dyn Fn(&Warning)) -> Result<Planned> {
+        self.plan_with_effects(warn, None)
+    }
+
+    /// [`Inputs::plan_with`], adding the compensation of an effects file's
+    /// effects to the plan (their parameters are the error beyond the model
+    /// fitted on these same measurements, so the rows are fitted as they
+    /// are and the terms go on top).
+    pub fn plan_with_effects(
+        self,
+        warn: &dyn Fn(&Warning),
+        effects: Option<EffectsFile>,
+    ) -> Result<Planned> {
         let model = ErrorModel::fit(&self.measurements, &self.machine)?;
         let m = &self.measurements;
         if model.components.is_empty() {
@@ -156,7 +171,13 @@ impl Inputs {
             ));
         }
         check_outliers(m, &model)?;
-        let plan = build_plan(&model, &self.machine)?;
+        let (list, temperature_range_c) = super::effects::set(effects.as_ref());
+        let set = EffectSet {
+            effects: &list,
+            temperature_range_c,
+        };
+        let plan = build_plan_with(&model, &self.machine, &set)
+            .map_err(|e| super::effects::locate(e, effects.as_ref()))?;
         for t in &plan.tables {
             if let Some([lo, hi]) = t.measured_mm {
                 let axis = t.master.name();
@@ -181,6 +202,7 @@ impl Inputs {
             builtin: self.builtin,
             model,
             plan,
+            effects,
         })
     }
 }

@@ -41,6 +41,11 @@ pub struct Args {
     /// machine's [export] controllers.
     #[arg(long, value_delimiter = ',')]
     pub export: Option<Vec<String>>,
+    /// Add the compensation of the effects in this file (as `diagnose
+    /// --effects-out` writes it) to the plan and every target, instead of
+    /// the machine's [effects] file.
+    #[arg(long)]
+    pub effects: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -52,6 +57,7 @@ pub fn run(a: Args) -> Result<()> {
         templates: a.templates.as_deref(),
         export: a.export.as_deref(),
         st_dialect: a.st_dialect,
+        effects: a.effects.as_deref(),
     })?;
     print_summary(&g);
     Ok(())

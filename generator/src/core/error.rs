@@ -377,8 +377,13 @@ pub enum PlanError {
         message: String,
     },
     /// An effect of the effects file that the plan cannot hold.
-    #[error("{0}")]
-    Effect(String),
+    #[error("effect {entry}: {message}")]
+    Effect {
+        /// Index of the effect in the effects file (0-based).
+        entry: usize,
+        /// Why, in words.
+        message: String,
+    },
 }
 
 /// Why a plan cannot be laid out for the runtime (`lower`).

@@ -54,6 +54,28 @@ pub struct Machine {
     /// Compensation tables exported for other controllers (optional).
     #[serde(default)]
     pub export: ExportSettings,
+    /// Effects beyond the calibrated model that the plan compensates
+    /// (optional).
+    #[serde(default, skip_serializing_if = "EffectsSettings::is_empty")]
+    pub effects: EffectsSettings,
+}
+
+/// `[effects]`: the effects file whose compensation `generate` adds to the
+/// plan (what `diagnose --effects-out` writes, reviewed by a human).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSettings {
+    /// Path of the effects file, relative to the machine file's folder;
+    /// `generate --effects` replaces it. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<std::path::PathBuf>,
+}
+
+impl EffectsSettings {
+    /// Whether no effects file is set.
+    pub fn is_empty(&self) -> bool {
+        self.file.is_none()
+    }
 }
 
 /// `[export]`: which controllers' compensation tables `generate` writes

@@ -252,6 +252,29 @@ impl Compensation {
         }
     }
 
+    /// One line for a summary: name, form, drive and parameters with their
+    /// units, e.g. `servo_lag x1 um_per_m_min=5.146 reference_feed_mm_min=2000`.
+    pub fn summary(&self) -> String {
+        let mut s = self.name().to_string();
+        if let Some(f) = self.form() {
+            s.push_str(&format!(" ({f})"));
+        }
+        if let Some(d) = self.drive() {
+            s.push(' ');
+            s.push_str(drive_key(d));
+        }
+        if let Compensation::Abbe { lever_mm } = self {
+            s.push_str(&format!(
+                " lever_mm=[{}, {}, {}]",
+                lever_mm[0], lever_mm[1], lever_mm[2]
+            ));
+        }
+        for (k, v) in self.numbers() {
+            s.push_str(&format!(" {k}={v}"));
+        }
+        s
+    }
+
     /// Its parameters as `(key, value)` in file order (numbers only; the
     /// drive, sensor and shape are written apart).
     fn numbers(&self) -> Vec<(&'static str, f64)> {

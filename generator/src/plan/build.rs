@@ -124,11 +124,15 @@ pub fn build_plan_with(
         }
     }
     let mut direct = BTreeMap::new();
-    for c in super::effects::direct_tables(effects.effects) {
+    for (entry, c) in super::effects::direct_tables(effects.effects) {
         let Some(i) = b.table_index(c, TableKind::Direct)? else {
-            return Err(PlanError::Effect(format!(
-                "the effects need the calibrated curve of {c}, which the data do not hold"
-            ))
+            return Err(PlanError::Effect {
+                entry,
+                message: format!(
+                    "racking as a multiple of the drive difference needs the calibrated curve \
+                     of {c}, which the data do not hold"
+                ),
+            }
             .into());
         };
         direct.insert(c, i);

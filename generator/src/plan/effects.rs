@@ -99,15 +99,15 @@ fn term(component: Component, source: Source, gain: f64, effect: &Compensation) 
 }
 
 /// The components whose direct tables the effects read (built by the
-/// caller with the plan's other tables).
-pub(super) fn direct_tables(effects: &[Compensation]) -> Vec<Component> {
-    if effects
+/// caller with the plan's other tables), each with the index of the first
+/// effect that needs it.
+pub(super) fn direct_tables(effects: &[Compensation]) -> Vec<(usize, Component)> {
+    match effects
         .iter()
-        .any(|e| matches!(e, Compensation::RackingDriveDifference { .. }))
+        .position(|e| matches!(e, Compensation::RackingDriveDifference { .. }))
     {
-        vec![Component::EXX1, Component::EXX2]
-    } else {
-        Vec::new()
+        Some(i) => vec![(i, Component::EXX1), (i, Component::EXX2)],
+        None => Vec::new(),
     }
 }
 
@@ -121,7 +121,8 @@ pub(super) fn add_terms(
     temperature_range_c: [f64; 2],
     direct: &BTreeMap<Component, usize>,
 ) -> Result<()> {
-    for e in effects {
+    for (entry, e) in effects.iter().enumerate() {
+        let effect_err = |message: String| PlanError::Effect { entry, message };
         let terms: Vec<(&str, Term)> = match *e {
             Compensation::Reversal { .. } | Compensation::Abbe { .. } => Vec::new(),
             Compensation::ServoLag {
@@ -149,7 +150,8 @@ pub(super) fn add_terms(
                 position_ref_mm,
                 sensor,
             } => {
-                let index = temperature_input(plan, sensor, reference_c, temperature_range_c)?;
+                let index = temperature_input(plan, sensor, reference_c, temperature_range_c)
+                    .map_err(effect_err)?;
                 let mut t = term(
                     drive.component(),
                     Source::Constant {
@@ -184,7 +186,7 @@ pub(super) fn add_terms(
                 vec![(slave_name(drive), t)]
             }
             Compensation::ThermalRate { .. } => {
-                return Err(PlanError::Effect(
+                return Err(effect_err(
                     "thermal_drift of the rate form grows without end: a plan cannot hold it \
                      (give a temperature or a warm-up form)"
                         .into(),
@@ -235,7 +237,10 @@ pub(super) fn add_terms(
             Compensation::RackingDriveDifference { factor } => {
                 let index = |c: Component| {
                     direct.get(&c).copied().ok_or_else(|| {
-                        PlanError::Effect(format!("racking needs the direct table of {c}"))
+                        effect_err(format!(
+                            "racking as a multiple of the drive difference needs the calibrated \
+                             {c} (no data of it)"
+                        ))
                     })
                 };
                 let (e1, e2) = (index(Component::EXX1)?, index(Component::EXX2)?);
@@ -272,7 +277,7 @@ pub(super) fn add_terms(
         };
         for (name, t) in terms {
             let Some(s) = plan.slaves.iter_mut().find(|s| s.name == name) else {
-                return Err(PlanError::Effect(format!(
+                return Err(effect_err(format!(
                     "{} acts on drive {name}, which the plan has no slave for (no data of its \
                      positioning component)",
                     e.name()
@@ -291,15 +296,15 @@ fn temperature_input(
     sensor: Sensor,
     reference_c: f64,
     range_c: [f64; 2],
-) -> Result<usize> {
+) -> std::result::Result<usize, String> {
     let name = sensor.key().to_ascii_uppercase();
     if let Some(i) = plan.temperatures.iter().position(|t| t.name == name) {
         return Ok(i);
     }
     if plan.temperatures.len() == MAX_TEMPERATURES {
-        return Err(
-            PlanError::Effect(format!("more than {MAX_TEMPERATURES} temperature inputs")).into(),
-        );
+        return Err(format!(
+            "more than {MAX_TEMPERATURES} temperature inputs (the runtime's limit)"
+        ));
     }
     plan.temperatures.push(TemperatureInput {
         name,
