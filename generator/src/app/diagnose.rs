@@ -6,6 +6,8 @@ use super::write::write_file;
 use crate::core::components::Component;
 use crate::core::error::{Error, Result};
 use crate::diagnose::{analyse, Report};
+use crate::effects::file::{Compensation, EffectsFile, Entry, Provenance};
+use crate::effects::EffectKind;
 use crate::input::{self, ReadOptions, Source};
 use crate::input::{Measurements, Point};
 use serde::Serialize;
@@ -25,6 +27,9 @@ pub struct DiagnoseRequest<'a> {
     pub plot: Option<&'a Path>,
     /// How to read the files (what laser files do not record).
     pub read: ReadOptions<'a>,
+    /// Also write the accepted effects as an effects file (what `generate
+    /// --effects` reads).
+    pub effects_out: Option<&'a Path>,
 }
 
 /// The diagnosis (JSON: `docs/contract.md` §5).
@@ -48,7 +53,91 @@ pub fn diagnose(req: &DiagnoseRequest<'_>, progress: &dyn Fn(&str)) -> Result<Di
     if let Some(path) = req.plot {
         write_file(path, d.plot(&machine).as_bytes())?;
     }
+    if let Some(path) = req.effects_out {
+        let fitted_on = format!(
+            "calibration {}, measured {}",
+            cal.file.display(),
+            real.file.display()
+        );
+        let file = effects_file(&d.report, &d.compensation, &machine.name, &fitted_on);
+        write_file(path, file.to_toml().as_bytes())?;
+    }
     Ok(Diagnosis(d.report))
+}
+
+/// An entry of a drive smaller than this share of the largest entry of the
+/// same effect is left out of the effects file (and named in its
+/// comments): an effect of one drive shows small fitted values on the
+/// others, which are the noise's, not a compensation.
+const MIN_DRIVE_SHARE: f64 = 0.25;
+
+/// The effects file of a diagnosis: the compensation of the accepted
+/// effect (the top cause, when its held-out shrink makes it the verdict),
+/// with its share and held-out shrink; an empty file that says why when
+/// none is accepted.
+pub fn effects_file(
+    report: &Report,
+    compensation: &[(EffectKind, Vec<Compensation>)],
+    machine: &str,
+    fitted_on: &str,
+) -> EffectsFile {
+    let mut file = EffectsFile::new(Some(machine.to_string()));
+    file.comments
+        .push(format!("written by gantrycomp diagnose from {fitted_on}"));
+    let top = report.cause.first();
+    let accepted = match (top.and_then(|c| c.kind), &report.after) {
+        (Some(k), Some(after)) => Some((k, after)),
+        _ => None,
+    };
+    let Some((kind, after)) = accepted else {
+        file.comments.push(format!(
+            "no effect accepted: the verdict is `{}`",
+            top.map_or("none", |c| c.effect.as_str())
+        ));
+        return file;
+    };
+    let entries = compensation
+        .iter()
+        .find(|(k, _)| *k == kind)
+        .map_or(&[][..], |(_, v)| v.as_slice());
+    let largest = entries.iter().map(size).fold(0.0, f64::max);
+    for e in entries {
+        if size(e) < MIN_DRIVE_SHARE * largest {
+            file.comments.push(format!(
+                "left out (below {:.0} % of the largest entry of {}): {}",
+                100.0 * MIN_DRIVE_SHARE,
+                e.name(),
+                e.summary()
+            ));
+            continue;
+        }
+        file.entries.push(Entry {
+            effect: e.clone(),
+            provenance: Provenance {
+                share_pct: top.map(|c| 100.0 * c.score),
+                held_out_shrink_pct: Some(after.shrink_pct),
+                fitted_on: Some(fitted_on.to_string()),
+                ..Provenance::default()
+            },
+            line: None,
+        });
+    }
+    file
+}
+
+/// The size of an entry, to compare the entries of one effect: its
+/// parameter in the effect's own unit (the same for every drive).
+fn size(e: &Compensation) -> f64 {
+    match *e {
+        Compensation::Reversal { b_um, .. } => b_um.abs(),
+        Compensation::ServoLag { um_per_m_min, .. } => um_per_m_min.abs(),
+        Compensation::ThermalTemperature { um_per_m_per_k, .. } => um_per_m_per_k.abs(),
+        Compensation::ThermalWarmup { um_per_m, .. } => um_per_m.abs(),
+        Compensation::ThermalRate { um_per_m_per_h, .. } => um_per_m_per_h.abs(),
+        Compensation::Pitch { amplitude_um, .. } => amplitude_um.abs(),
+        // One entry per effect: nothing to compare.
+        _ => f64::INFINITY,
+    }
 }
 
 /// A diagnosis compares the calibration with other runs of the same

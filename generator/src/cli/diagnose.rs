@@ -24,6 +24,10 @@ pub struct Args {
     /// Also write an SVG of the gap against the factor of the top cause.
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Also write the accepted effects with their compensation parameters
+    /// as an effects file (TOML), for review and `generate --effects`.
+    #[arg(long)]
+    pub effects_out: Option<PathBuf>,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
@@ -48,6 +52,7 @@ pub fn run(a: Args) -> Result<()> {
             machine: a.machine.as_deref(),
             plot: a.plot.as_deref(),
             read: a.laser.options(),
+            effects_out: a.effects_out.as_deref(),
         },
         &progress,
     )?;

@@ -229,6 +229,9 @@ pub struct Diagnosis {
     calibration_temp_c: Option<f64>,
     gap_um: Vec<f64>,
     top: Option<TopFit>,
+    /// The compensation of each scored effect as fitted alone (in the
+    /// order of `report.cause`'s effects), for `--effects-out`.
+    pub compensation: Vec<(EffectKind, Vec<crate::effects::file::Compensation>)>,
 }
 
 /// The top effect's design and its fitted coefficients (one per column).
@@ -430,6 +433,14 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let excess = (rss_base - n as f64).max(free.gain).max(1e-12);
     let scored = score::score_effects(&ctx, &gls, &r0, excess);
 
+    let compensation = scored
+        .iter()
+        .map(|s| {
+            let coef: Vec<f64> = s.sol.theta.iter().copied().collect();
+            let d = s.design.kind.definition();
+            (s.design.kind, d.compensation(&ctx, &s.design, &coef))
+        })
+        .collect();
     let nruns = runs.len();
     let (cause, after, top) = if scored.is_empty() && !something {
         let none = causes::none(&base.shapes, &floor.r_poly, &gap, sigma);
@@ -462,6 +473,7 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
         calibration_temp_c,
         gap_um: sim.r_um,
         top,
+        compensation,
     })
 }
 

@@ -136,6 +136,20 @@ impl Definition for Def {
             })
             .collect()
     }
+    fn compensation(
+        &self,
+        _ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        let mut lever_mm = [0.0; 3];
+        for (l, v) in design.labels.iter().zip(coef) {
+            if let Some(k) = LEVERS.iter().position(|x| x == l) {
+                lever_mm[k] = *v;
+            }
+        }
+        vec![super::file::Compensation::Abbe { lever_mm }]
+    }
     fn factor_label(&self, _design: &Design) -> String {
         "tool angle across the lever, µrad".into()
     }

@@ -109,21 +109,30 @@ impl Sensor {
 /// (mm), `v` its signed commanded feed (mm/min).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Compensation {
-    /// `+B/2` moving `+`, `−B/2` moving `−` (B = + run minus − run).
+    /// `offset + B/2` moving `+`, `offset − B/2` moving `−` (B = + run
+    /// minus − run).
     Reversal {
         /// The drive.
         drive: Drive,
         /// The reversal value B, µm.
         b_um: f64,
+        /// What both directions share beyond the calibrated curve, µm (a
+        /// calibration in mostly one direction took part of the reversal
+        /// into its curve); key `offset_um`, default 0.
+        offset_um: f64,
     },
-    /// `−k · (v − sign(v) · f_ref) / 1000`.
+    /// `offset − k · (v − sign(v) · f_ref) / 1000`.
     ServoLag {
         /// The drive.
         drive: Drive,
         /// k, µm per m/min (positive: the carriage lags).
         um_per_m_min: f64,
-        /// The feed at which the lag error is 0, mm/min.
+        /// The feed at which the direction-signed part is 0, mm/min.
         reference_feed_mm_min: f64,
+        /// What both directions share beyond the calibrated curve, µm (the
+        /// lag the calibration's own feeds put into its curve); key
+        /// `offset_um`, default 0.
+        offset_um: f64,
     },
     /// `α · (q − q_ref) / 1000 · (T − T_ref)`.
     ThermalTemperature {
@@ -279,15 +288,30 @@ impl Compensation {
     /// drive, sensor and shape are written apart).
     fn numbers(&self) -> Vec<(&'static str, f64)> {
         match *self {
-            Compensation::Reversal { b_um, .. } => vec![("b_um", b_um)],
+            Compensation::Reversal {
+                b_um, offset_um, ..
+            } => {
+                let mut v = vec![("b_um", b_um)];
+                if offset_um != 0.0 {
+                    v.push(("offset_um", offset_um));
+                }
+                v
+            }
             Compensation::ServoLag {
                 um_per_m_min,
                 reference_feed_mm_min,
+                offset_um,
                 ..
-            } => vec![
-                ("um_per_m_min", um_per_m_min),
-                ("reference_feed_mm_min", reference_feed_mm_min),
-            ],
+            } => {
+                let mut v = vec![
+                    ("um_per_m_min", um_per_m_min),
+                    ("reference_feed_mm_min", reference_feed_mm_min),
+                ];
+                if offset_um != 0.0 {
+                    v.push(("offset_um", offset_um));
+                }
+                v
+            }
             Compensation::ThermalTemperature {
                 um_per_m_per_k,
                 reference_c,
@@ -369,9 +393,9 @@ fn drive_of_key(s: &str) -> Option<Drive> {
 /// enough that a typo (a value in nm, a lead of 0) is caught.
 fn number_range(key: &str) -> (f64, f64) {
     match key {
-        "b_um" | "sag_um" | "sag_at_x_end_um" | "amplitude_um" => (-1e4, 1e4),
+        "b_um" | "offset_um" | "sag_um" | "sag_at_x_end_um" | "amplitude_um" => (-1e4, 1e4),
         "um_per_m_min" => (-1e3, 1e3),
-        "reference_feed_mm_min" => (0.0, 1e6),
+        "reference_feed_mm_min" => (-1e6, 1e6),
         "um_per_m_per_k" => (-1e3, 1e3),
         "reference_c" => (-50.0, 150.0),
         "position_ref_mm" | "y_c_mm" | "y0_mm" | "reference_y_mm" => (-1e6, 1e6),
@@ -393,11 +417,12 @@ fn number_range(key: &str) -> (f64, f64) {
 /// named in [`Reader::entry`].
 fn keys_of(kind: &str, form: Option<&str>) -> Option<&'static [(&'static str, bool)]> {
     Some(match (kind, form) {
-        ("reversal", None) => &[("drive", true), ("b_um", true)],
+        ("reversal", None) => &[("drive", true), ("b_um", true), ("offset_um", false)],
         ("servo_lag", None) => &[
             ("drive", true),
             ("um_per_m_min", true),
             ("reference_feed_mm_min", true),
+            ("offset_um", false),
         ],
         ("thermal_drift", Some("temperature")) => &[
             ("drive", true),
@@ -857,11 +882,13 @@ impl Reader<'_> {
             ("reversal", _) => Compensation::Reversal {
                 drive: drive()?,
                 b_um: num("b_um")?,
+                offset_um: opt("offset_um")?.unwrap_or(0.0),
             },
             ("servo_lag", _) => Compensation::ServoLag {
                 drive: drive()?,
                 um_per_m_min: num("um_per_m_min")?,
                 reference_feed_mm_min: num("reference_feed_mm_min")?,
+                offset_um: opt("offset_um")?.unwrap_or(0.0),
             },
             ("thermal_drift", Some("temperature")) => Compensation::ThermalTemperature {
                 drive: drive()?,
@@ -1030,11 +1057,13 @@ mod tests {
             Compensation::Reversal {
                 drive: Drive::Y,
                 b_um: -3.25,
+                offset_um: 0.4,
             },
             Compensation::ServoLag {
                 drive: Drive::X1,
                 um_per_m_min: 5.1457142857146625,
                 reference_feed_mm_min: 2000.0,
+                offset_um: 0.0,
             },
             Compensation::ThermalTemperature {
                 drive: Drive::X2,

@@ -53,6 +53,10 @@ pub enum Drive {
 }
 
 impl Drive {
+    /// The drive whose positioning `c` is (`EXX1` → X1, …), if any.
+    pub fn of_component(c: Component) -> Option<Drive> {
+        Drive::ALL.into_iter().find(|d| d.component() == c)
+    }
     /// All drives, in slave order.
     pub const ALL: [Drive; 4] = [Drive::X1, Drive::X2, Drive::Y, Drive::Z];
     /// Slave index.
@@ -476,6 +480,18 @@ pub trait Definition: Sync {
     /// The physical parameters from the fitted coefficients (one per
     /// column of `design`).
     fn fitted(&self, design: &Design, coef: &[f64]) -> Vec<Param>;
+    /// The compensation of the fitted effect, as the effects file holds it
+    /// (one entry per drive for the effects of a drive, every drive the
+    /// design has a column of): what `diagnose --effects-out` writes. The
+    /// entries describe the error beyond the model fitted on the same
+    /// calibration, so they hold what the calibration absorbed in its own
+    /// direction and feed (`offset_um`) or at its own saddle position.
+    fn compensation(
+        &self,
+        ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<file::Compensation>;
     /// The quantity its plot shows the gap against, with unit.
     fn factor_label(&self, design: &Design) -> String;
     /// That quantity at point `i`.

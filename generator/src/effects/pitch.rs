@@ -316,6 +316,36 @@ impl Definition for Def {
         }
         out
     }
+    fn compensation(
+        &self,
+        _ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        // s·sin(wx) + c·cos(wx) = A·sin(wx + φ): A cos φ = s, A sin φ = c.
+        let Some(lead_mm) = design.chosen.first().map(|p| p.value) else {
+            return Vec::new();
+        };
+        design
+            .labels
+            .chunks(2)
+            .zip(coef.chunks(2))
+            .filter_map(|(pair, c)| {
+                let ([l, _], [s, co]) = (pair, c) else {
+                    return None;
+                };
+                let comp: crate::core::components::Component =
+                    l.trim_end_matches(" sin").parse().ok()?;
+                Some(super::file::Compensation::Pitch {
+                    drive: Drive::of_component(comp)?,
+                    amplitude_um: s.hypot(*co),
+                    lead_mm,
+                    phase_rad: co.atan2(*s),
+                    points_per_lead: super::file::DEFAULT_POINTS_PER_LEAD,
+                })
+            })
+            .collect()
+    }
     fn factor_label(&self, design: &Design) -> String {
         let lead = design.chosen.first().map_or(1.0, |p| p.value);
         format!("phase along the lead (x mod {lead:.3} mm) / lead")

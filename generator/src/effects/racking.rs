@@ -77,6 +77,20 @@ impl Definition for Def {
             })
             .collect()
     }
+    fn compensation(
+        &self,
+        _ctx: &Context<'_>,
+        _design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        // The design's y_c is the machine's drive centre (`None`).
+        coef.iter()
+            .map(|&g| super::file::Compensation::RackingLinear {
+                urad_per_m: g,
+                y_c_mm: None,
+            })
+            .collect()
+    }
     fn factor_label(&self, _design: &Design) -> String {
         "x·(y − y_c), m²".into()
     }

@@ -76,6 +76,30 @@ impl Definition for Def {
             })
             .collect()
     }
+    fn compensation(
+        &self,
+        ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        // The gap is b·(dir − dir_ref): B = 2b, and −b·dir_ref is what both
+        // directions share beyond the calibrated curve.
+        design
+            .labels
+            .iter()
+            .zip(coef)
+            .filter_map(|(l, &b)| {
+                let c: crate::core::components::Component = l.parse().ok()?;
+                let drive = Drive::of_component(c)?;
+                let reference = ctx.sources.get(&c).map_or(0.0, |s| s.dir_reference());
+                Some(super::file::Compensation::Reversal {
+                    drive,
+                    b_um: 2.0 * b,
+                    offset_um: -b * reference,
+                })
+            })
+            .collect()
+    }
     fn factor_label(&self, _design: &Design) -> String {
         "direction of travel (+1 / −1)".into()
     }

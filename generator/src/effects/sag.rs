@@ -190,6 +190,44 @@ impl Definition for Def {
             })
             .collect()
     }
+    fn compensation(
+        &self,
+        ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        let value = |name: &str| {
+            design
+                .chosen
+                .iter()
+                .find(|p| p.name == name)
+                .map(|p| p.value)
+        };
+        let (Some(y0_mm), Some(span_mm), Some(&sag_um)) =
+            (value("y0"), value("span"), coef.first())
+        else {
+            return Vec::new();
+        };
+        let Some(shape) = SagShape::ALL
+            .into_iter()
+            .find(|s| design.form.starts_with(&format!("shape {}", s.name())))
+        else {
+            return Vec::new();
+        };
+        // The saddle position of the EZX calibration, as the design has it.
+        let reference_y_mm = ctx
+            .sources
+            .get(&Component::EZX)
+            .map_or(ctx.machine.gantry.drive_centre_y_mm, |s| s.pos_mm[1]);
+        vec![super::file::Compensation::Sag {
+            sag_um,
+            y0_mm,
+            span_mm,
+            shape,
+            reference_y_mm: Some(reference_y_mm),
+            sag_at_x_end_um: None,
+        }]
+    }
     fn factor_label(&self, _design: &Design) -> String {
         "saddle position y, mm".into()
     }

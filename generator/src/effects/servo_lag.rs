@@ -101,6 +101,53 @@ impl Definition for Def {
             })
             .collect()
     }
+    fn compensation(
+        &self,
+        ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        // The gap is c·(dir·f − r(dir))/1000 + c_d·(dir − d_ref), with
+        // r(dir) = dir·f_cal for curves per direction and the calibration's
+        // mean of dir·f otherwise: −k·v/1000 + β·dir + C with k = −c and
+        //   per direction: β = k·f_cal/1000 + c_d, C = 0;
+        //   pooled:        β = c_d, C = k·⟨dir·f⟩/1000 − c_d·⟨dir⟩.
+        // The file's form −k·(v − sign(v)·f_ref)/1000 + offset has
+        // f_ref = 1000·β/k.
+        let coef_of = |label: &str| {
+            design
+                .labels
+                .iter()
+                .position(|l| l == label)
+                .and_then(|j| coef.get(j).copied())
+        };
+        let mut out = Vec::new();
+        for l in &design.labels {
+            let Ok(c) = l.parse::<crate::core::components::Component>() else {
+                continue;
+            };
+            let (Some(drive), Some(cv)) = (Drive::of_component(c), coef_of(l)) else {
+                continue;
+            };
+            let cd = coef_of(&format!("{l} dir")).unwrap_or(0.0);
+            let k = -cv;
+            if k == 0.0 {
+                continue;
+            }
+            let (beta, offset) = match ctx.sources.get(&c) {
+                Some(s) if s.directional => (k * s.feed_mm_min / 1000.0 + cd, 0.0),
+                Some(s) => (cd, k * s.mean_dir_feed_mm_min / 1000.0 - cd * s.mean_dir),
+                None => (cd, 0.0),
+            };
+            out.push(super::file::Compensation::ServoLag {
+                drive,
+                um_per_m_min: k,
+                reference_feed_mm_min: 1000.0 * beta / k,
+                offset_um: offset,
+            });
+        }
+        out
+    }
     fn factor_label(&self, _design: &Design) -> String {
         "direction × feed, m/min".into()
     }

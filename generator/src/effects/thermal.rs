@@ -288,6 +288,59 @@ impl Definition for Def {
         out.extend(design.chosen.iter().cloned());
         out
     }
+    fn compensation(
+        &self,
+        _ctx: &Context<'_>,
+        design: &Design,
+        coef: &[f64],
+    ) -> Vec<super::file::Compensation> {
+        use super::file::{Compensation, Sensor};
+        let law = Law::of(design);
+        let coef_of = |label: &str| {
+            design
+                .labels
+                .iter()
+                .position(|l| l == label)
+                .and_then(|j| coef.get(j).copied())
+        };
+        let mut out = Vec::new();
+        for l in design.labels.iter().filter(|l| !l.ends_with(" slope")) {
+            let Ok(c) = l.parse::<Component>() else {
+                continue;
+            };
+            let (Some(drive), Some(v)) = (Drive::of_component(c), coef_of(l)) else {
+                continue;
+            };
+            match law {
+                Law::Temperature(t0) => {
+                    // α·x·(T − t0) + s·x = α·x·(T − (t0 − s/α)).
+                    let slope = coef_of(&format!("{l} slope")).unwrap_or(0.0);
+                    if v == 0.0 {
+                        continue;
+                    }
+                    out.push(Compensation::ThermalTemperature {
+                        drive,
+                        um_per_m_per_k: v,
+                        reference_c: t0 - slope / v,
+                        position_ref_mm: 0.0,
+                        sensor: Sensor::Machine,
+                    });
+                }
+                Law::Warmup(tau_s) => out.push(Compensation::ThermalWarmup {
+                    drive,
+                    um_per_m: v,
+                    tau_s,
+                    position_ref_mm: 0.0,
+                }),
+                Law::Linear => out.push(Compensation::ThermalRate {
+                    drive,
+                    um_per_m_per_h: v,
+                }),
+                Law::Static => {}
+            }
+        }
+        out
+    }
     fn factor_label(&self, design: &Design) -> String {
         match Law::of(design) {
             Law::Temperature(_) => "position × temperature rise, m·K".into(),

@@ -40,15 +40,21 @@ pub(super) fn own_shifts(effects: &[Compensation]) -> BTreeMap<Component, [f64; 
     let mut out: BTreeMap<Component, [f64; 2]> = BTreeMap::new();
     for e in effects {
         let (drive, [f, r]) = match *e {
-            Compensation::Reversal { drive, b_um } => (drive, [0.5 * b_um, -0.5 * b_um]),
-            // The error's direction-signed part +sign(v)·k·f_ref/1000.
+            Compensation::Reversal {
+                drive,
+                b_um,
+                offset_um,
+            } => (drive, [offset_um + 0.5 * b_um, offset_um - 0.5 * b_um]),
+            // The error's direction-signed part +sign(v)·k·f_ref/1000 and
+            // what both directions share.
             Compensation::ServoLag {
                 drive,
                 um_per_m_min,
                 reference_feed_mm_min,
+                offset_um,
             } => {
                 let b0 = um_per_m_min * reference_feed_mm_min / 1000.0;
-                (drive, [b0, -b0])
+                (drive, [offset_um + b0, offset_um - b0])
             }
             _ => continue,
         };
@@ -507,14 +513,23 @@ mod tests {
             Compensation::Reversal {
                 drive: Drive::Y,
                 b_um: 3.0,
+                offset_um: 0.0,
             },
             Compensation::ServoLag {
                 drive: Drive::Y,
                 um_per_m_min: 2.0,
                 reference_feed_mm_min: 1500.0,
+                offset_um: 0.0,
             },
         ]);
         // B/2 = 1.5 plus B0 = 2·1500/1000 = 3 moving +; the negatives moving −.
         assert_eq!(s[&Component::EYY], [4.5, -4.5]);
+        let s = own_shifts(&[Compensation::Reversal {
+            drive: Drive::X2,
+            b_um: 3.0,
+            offset_um: -1.5,
+        }]);
+        // A forward calibration holds the + run: all of B moving −.
+        assert_eq!(s[&Component::EXX2], [0.0, -3.0]);
     }
 }
