@@ -121,7 +121,7 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(
-            e.contains("line 2") && e.contains("machine") && e.contains("other"),
+            e.contains("effects.toml:2:") && e.contains("`machine`") && e.contains("other"),
             "{e}"
         );
         std::fs::remove_dir_all(&dir).unwrap();
