@@ -4,7 +4,8 @@
 
 use crate::core::error::{Error, PlanError, Result};
 use crate::core::machine::Machine;
-use crate::effects::file::EffectsFile;
+use crate::effects::file::{Compensation, EffectsFile};
+use crate::input::Measurements;
 use crate::plan::EffectSet;
 use std::path::{Path, PathBuf};
 
@@ -61,13 +62,46 @@ pub fn load(
 }
 
 /// What a plan adds from `file` (none without a file).
-pub fn set(file: Option<&EffectsFile>) -> (Vec<crate::effects::file::Compensation>, [f64; 2]) {
+pub fn set(file: Option<&EffectsFile>) -> (Vec<Compensation>, [f64; 2]) {
     match file {
         Some(f) => (
             f.entries.iter().map(|e| e.effect.clone()).collect(),
             f.temperature_range_c,
         ),
         None => (Vec::new(), EffectSet::NONE.temperature_range_c),
+    }
+}
+
+/// Take the static effects of `file` out of the calibration rows before the
+/// model is fitted, so that the plan holds each once: a screw's pitch is a
+/// function of position that the calibration sampled at its own steps
+/// (partly absorbed into the fitted curve, aliased where the steps are
+/// coarse); with the sinusoid taken out of the rows the curve is the rest,
+/// and the periodic table adds all of it. (Every other effect is relative
+/// to the calibration's own state: its direction, feed, temperature,
+/// saddle position.)
+pub fn correct_rows(m: &mut Measurements, file: Option<&EffectsFile>) {
+    let Some(file) = file else {
+        return;
+    };
+    for e in &file.entries {
+        if let Compensation::Pitch {
+            drive,
+            amplitude_um,
+            lead_mm,
+            phase_rad,
+            ..
+        } = e.effect
+        {
+            for p in m
+                .points
+                .iter_mut()
+                .filter(|p| p.component == drive.component())
+            {
+                let q = p.pos_mm[drive.axis()];
+                p.value -= amplitude_um * (std::f64::consts::TAU * q / lead_mm + phase_rad).sin();
+            }
+        }
     }
 }
 

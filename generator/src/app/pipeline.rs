@@ -146,10 +146,11 @@ impl Inputs {
     /// fitted on these same measurements, so the rows are fitted as they
     /// are and the terms go on top).
     pub fn plan_with_effects(
-        self,
+        mut self,
         warn: &dyn Fn(&Warning),
         effects: Option<EffectsFile>,
     ) -> Result<Planned> {
+        super::effects::correct_rows(&mut self.measurements, effects.as_ref());
         let model = ErrorModel::fit(&self.measurements, &self.machine)?;
         let m = &self.measurements;
         if model.components.is_empty() {
