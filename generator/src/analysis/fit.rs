@@ -281,11 +281,11 @@ fn residual_band(basis: &Basis, y: &[f64], beta0: f64, terms: &[Term]) -> [f64; 
 }
 
 /// The orthogonal polynomials over one point set.
-struct Basis {
+pub(super) struct Basis {
     /// `values[j][i] = P_j(t_i)`.
-    values: Vec<Vec<f64>>,
+    pub(super) values: Vec<Vec<f64>>,
     /// `norms[j] = Σ_i P_j(t_i)²`.
-    norms: Vec<f64>,
+    pub(super) norms: Vec<f64>,
     /// Recurrence coefficients `a_k` (index k = 1 …).
     a: Vec<f64>,
     /// Recurrence coefficients `b_k` (index k = 1 …; `b[0]` unused).
@@ -293,7 +293,8 @@ struct Basis {
 }
 
 impl Basis {
-    fn new(t: &[f64], max_order: usize) -> Basis {
+    /// `P_0 … P_max_order` at the points `t`.
+    pub(super) fn new(t: &[f64], max_order: usize) -> Basis {
         let n = t.len();
         let mut values = vec![vec![1.0; n]];
         let mut norms = vec![n as f64];

@@ -4,7 +4,9 @@
 use crate::analysis::fit::{fit as fit_curve, lack_of_fit, Fit, LackOfFit};
 use crate::core::components::Component;
 use crate::core::error::{Error, Result};
-use crate::input::{self, ReadOptions, Source};
+use super::pipeline::outliers;
+use crate::analysis::screen;
+use crate::input::{self, ReadOptions, Source, Warning};
 use crate::model::{directions, lack_of_fit_of, Directions};
 use serde::Serialize;
 use serde_json::{json, Value};
@@ -26,6 +28,9 @@ pub struct FitRequest<'a> {
     pub max_order: Option<usize>,
     /// Significance level of the F-test for keeping a term.
     pub alpha: f64,
+    /// Drop a reading the outlier screen finds faulty (a warning names it)
+    /// instead of refusing the data.
+    pub drop_outliers: bool,
 }
 
 /// The fit of one component (JSON: `docs/contract.md` §3).
@@ -49,7 +54,16 @@ pub fn fit(req: &FitRequest<'_>) -> Result<FitReport> {
         component: req.read.component.or(Some(c)),
         ..req.read
     };
-    let m = input::read_many(req.measured, &read)?;
+    let mut m = input::read_many(req.measured, &read)?;
+    let requested = req.max_order.unwrap_or(5);
+    // The fit is made of the screened data (a faulty reading would sway
+    // the F-test and the lack-of-fit verdict alike).
+    if screen::screened(c) {
+        let policy = outliers(req.drop_outliers);
+        for d in screen::screen_component(&mut m, c, req.run, requested, policy)? {
+            (read.warn)(&Warning::new(&m.file, Some(d.line), Some("value"), d.to_string()));
+        }
+    }
     let profile = m.profile(c, req.run)?;
     let xs: Vec<f64> = profile.iter().map(|p| p.pos_mm).collect();
     let ys: Vec<f64> = profile.iter().map(|p| p.value).collect();

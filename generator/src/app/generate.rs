@@ -2,7 +2,8 @@
 //! every backend's files.
 
 use super::pipeline;
-use super::write::{write_files, Written};
+use super::pipeline::outliers;
+use super::write::{write_files, WriteOptions, Written};
 use crate::backend::export::{self, Report};
 use crate::backend::templates::Templates;
 use crate::core::error::{Error, Result};
@@ -34,6 +35,11 @@ pub struct GenerateRequest<'a> {
     /// The Structured Text dialect(s) of the PLC code; `None`: the
     /// machine's `plc.st_dialect`.
     pub st_dialect: Option<StDialect>,
+    /// Drop a reading the outlier screen finds faulty (with a warning
+    /// naming it) instead of refusing the data.
+    pub drop_outliers: bool,
+    /// Replace files at the outputs' paths that no manifest lists.
+    pub force: bool,
 }
 
 /// What was generated: the model and plan, and where they went.
@@ -60,7 +66,7 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         Some(d) => Templates::from_dir(d)?,
         None => Templates::builtin()?,
     };
-    let mut planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read)?;
+    let mut planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read, outliers(req.drop_outliers))?;
     if let Some(names) = req.export {
         export::resolve(names).map_err(|e| Error::Usage(format!("--export: {e}")))?;
         planned.machine.export.controllers = names.to_vec();
@@ -74,7 +80,7 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         .out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&planned.machine.name));
-    let written = write_files(&dir, "generate", &files)?;
+    let written = write_files(&dir, "generate", &files, WriteOptions { force: req.force })?;
     Ok(Generated {
         machine: planned.machine.name,
         model: planned.model,

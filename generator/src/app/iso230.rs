@@ -6,8 +6,8 @@ use crate::core::components::{Component, Kind};
 use crate::core::error::{Error, Result};
 use crate::input::{self, ReadOptions, Source};
 
-/// Evaluate `component` (`None`: the first positioning component of the
-/// files) of `measured`, and of `after` if any. Laser files that do not
+/// Evaluate `component` (`None`: the one positioning component of the
+/// files; several are a usage error naming them) of `measured`, and of `after` if any. Laser files that do not
 /// name their component are read as `component`.
 pub fn iso230(
     measured: &[Source],
@@ -22,13 +22,7 @@ pub fn iso230(
     let m = input::read_many(measured, &read)?;
     let c = match component {
         Some(c) => c,
-        None => m
-            .components()
-            .into_iter()
-            .find(|c| c.kind() == Kind::Positioning)
-            .ok_or_else(|| Iso230Error::NoPositioningComponent {
-                file: m.file.clone(),
-            })?,
+        None => only_positioning_component(&m)?,
     };
     let before = evaluate(&m, c)?;
     let after = if after.is_empty() {
@@ -70,4 +64,33 @@ pub fn iso230(
         Some(e)
     };
     Ok(Iso230Comparison { before, after })
+}
+
+/// The positioning component of files read without `--component`: the
+/// only one there. ISO 230-2 evaluates one axis at a time, so files of
+/// several (the two drives' `.rtl`) are a usage error that names them,
+/// never an evaluation of the first alone.
+fn only_positioning_component(m: &input::Measurements) -> Result<Component> {
+    let found: Vec<Component> = m
+        .components()
+        .into_iter()
+        .filter(|c| c.kind() == Kind::Positioning)
+        .collect();
+    match found[..] {
+        [] => Err(Iso230Error::NoPositioningComponent {
+            file: m.file.clone(),
+        }
+        .into()),
+        [c] => Ok(c),
+        _ => {
+            let names: Vec<&str> = found.iter().map(|c| c.name()).collect();
+            Err(Error::Usage(format!(
+                "{} hold the positioning components {}: ISO 230-2 evaluates one at a time, name \
+                 it with --component ({})",
+                m.file.display(),
+                names.join(", "),
+                names.join(" or ")
+            )))
+        }
+    }
 }

@@ -2,11 +2,11 @@
 //! every backend) and its measurements, fit the error model, build the
 //! plan; and render the plan with every backend.
 
-use crate::analysis::screen;
+use crate::analysis::screen::{self, OutlierPolicy};
 use crate::backend::templates::Templates;
 use crate::backend::{self, Backend, OutputFile, RenderContext};
 use crate::core::components::Axis;
-use crate::core::error::{show, Error, Result};
+use crate::core::error::{Error, Result};
 use crate::core::machine::{self, Machine};
 use crate::input::{self, Measurements, ReadOptions, Source, Warning};
 use crate::model::ErrorModel;
@@ -124,17 +124,29 @@ pub struct Planned {
 }
 
 impl Inputs {
-    /// Fit the error model and build the plan.
+    /// Fit the error model and build the plan (an outlier is an error).
     pub fn plan(self) -> Result<Planned> {
-        self.plan_with(&|_| {})
+        self.plan_with(&|_| {}, OutlierPolicy::Refuse)
     }
 
     /// [`Inputs::plan`], with what a user may mean but should know (a
-    /// component measured over part of its axis' travel) said to `warn`.
-    /// Data without a geometric component and outliers far beyond the
-    /// fit's own spread are errors: either would give a different plan
-    /// without a word.
-    pub fn plan_with(self, warn: &dyn Fn(&Warning)) -> Result<Planned> {
+    /// component measured over part of its axis' travel, a reading dropped
+    /// as an outlier) said to `warn`. Data without a geometric component
+    /// are an error, and so is a reading that the outlier screen
+    /// (`analysis::screen`: each position against the fit of the others)
+    /// finds faulty, unless `outliers` drops it: either would give a
+    /// different plan without a word.
+    pub fn plan_with(mut self, warn: &dyn Fn(&Warning), outliers: OutlierPolicy) -> Result<Planned> {
+        // Before the fit: the model is fitted to the screened data.
+        let dropped = screen::screen(&mut self.measurements, self.machine.fit.max_order, outliers)?;
+        for d in &dropped {
+            warn(&Warning::new(
+                &self.measurements.file,
+                Some(d.line),
+                Some("value"),
+                d.to_string(),
+            ));
+        }
         let model = ErrorModel::fit(&self.measurements, &self.machine)?;
         let m = &self.measurements;
         if model.components.is_empty() {
@@ -155,7 +167,6 @@ impl Inputs {
                 ),
             ));
         }
-        check_outliers(m, &model)?;
         let plan = build_plan(&model, &self.machine)?;
         for t in &plan.tables {
             if let Some([lo, hi]) = t.measured_mm {
@@ -185,61 +196,28 @@ impl Inputs {
     }
 }
 
+/// The outlier policy of a command's `--drop-outliers` flag.
+pub fn outliers(drop: bool) -> OutlierPolicy {
+    if drop {
+        OutlierPolicy::Drop
+    } else {
+        OutlierPolicy::Refuse
+    }
+}
+
 /// [`load`], then [`Inputs::plan`].
 pub fn load_and_plan(machine: Option<&Path>, measured: Option<&Path>) -> Result<Planned> {
     load(machine, measured)?.plan()
 }
 
-/// [`load_from`], then [`Inputs::plan`].
+/// [`load_from`], then [`Inputs::plan_with`] (warnings to `read.warn`).
 pub fn load_and_plan_from(
     machine: Option<&Path>,
     measured: &[Source],
     read: &ReadOptions<'_>,
+    outliers: OutlierPolicy,
 ) -> Result<Planned> {
-    load_from(machine, measured, read)?.plan_with(read.warn)
-}
-
-/// A fitted component whose profile holds a value far beyond the fit's own
-/// spread (`analysis::screen`) is an error at the row farthest from the
-/// curve at that position.
-fn check_outliers(m: &Measurements, model: &ErrorModel) -> Result<()> {
-    for (&c, cm) in &model.components {
-        if cm.fit.is_none() {
-            continue;
-        }
-        let profile = m.profile(c, None)?;
-        let xs: Vec<f64> = profile.iter().map(|p| p.pos_mm).collect();
-        let ys: Vec<f64> = profile.iter().map(|p| p.value).collect();
-        let Some(o) = screen::outlier(&xs, &ys, &cm.curve) else {
-            continue;
-        };
-        let (x, axis) = (xs[o.index], c.moving_axis().unwrap_or(Axis::X));
-        let row = m
-            .points
-            .iter()
-            .filter(|p| p.component == c && (p.pos_mm[axis.index()] - x).abs() < 1e-6)
-            .max_by(|a, b| {
-                (a.value - cm.curve.eval(x))
-                    .abs()
-                    .total_cmp(&(b.value - cm.curve.eval(x)).abs())
-            });
-        let unit = if c.is_angle() { "µrad" } else { "µm" };
-        return Err(Error::input(
-            &m.file,
-            row.map(|p| p.line),
-            Some("value"),
-            format!(
-                "{c} at {axis} = {x} mm: {} {unit} lies {} {unit} from the fitted curve, the \
-                 other positions within {:.3} {unit} (RMS about the median residual): more than {} \
-                 times that out, a faulty reading, not a geometric error — correct or remove it",
-                show(row.map_or(ys[o.index], |p| p.value)),
-                show(o.residual.abs()),
-                o.spread,
-                screen::OUTLIER_FACTOR
-            ),
-        ));
-    }
-    Ok(())
+    load_from(machine, measured, read)?.plan_with(read.warn, outliers)
 }
 
 impl Planned {

@@ -1,7 +1,8 @@
 //! `gantrycomp report`: the HTML report of a machine with its figures.
 
 use super::pipeline;
-use super::write::{write_files, Written};
+use super::pipeline::outliers;
+use super::write::{write_files, WriteOptions, Written};
 use crate::backend::OutputFile;
 use crate::core::error::Result;
 use crate::input::{self, ReadOptions, Source};
@@ -22,11 +23,16 @@ pub struct ReportRequest<'a> {
     pub real: &'a [Source],
     /// How to read the files (what laser files do not record).
     pub read: ReadOptions<'a>,
+    /// Drop a reading the outlier screen finds faulty (with a warning
+    /// naming it) instead of refusing the data.
+    pub drop_outliers: bool,
+    /// Replace files at the outputs' paths that no manifest lists.
+    pub force: bool,
 }
 
 /// Fit, plan, simulate and diagnose, and write `index.html` with the SVGs.
 pub fn report(req: &ReportRequest<'_>) -> Result<Written> {
-    let p = pipeline::load_and_plan_from(req.machine, req.measured, &req.read)?;
+    let p = pipeline::load_and_plan_from(req.machine, req.measured, &req.read, outliers(req.drop_outliers))?;
     // The diagnosis compares feeds and times: the real runs need them.
     let real_read = ReadOptions {
         full_rows: true,
@@ -52,5 +58,5 @@ pub fn report(req: &ReportRequest<'_>) -> Result<Written> {
         .out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&p.machine.name).join("report"));
-    write_files(&dir, "report", &files)
+    write_files(&dir, "report", &files, WriteOptions { force: req.force })
 }

@@ -7,7 +7,8 @@
 //! (`sim/`) once `sim.rs` is split.
 
 use super::pipeline;
-use super::write::{write_files, Written};
+use super::pipeline::outliers;
+use super::write::{write_files, WriteOptions, Written};
 use crate::backend::OutputFile;
 use crate::core::error::Result;
 use crate::core::machine::Machine;
@@ -39,6 +40,11 @@ pub struct SimulateRequest<'a> {
     pub no_effects: bool,
     /// Transport delay of the traditional closed loop, PLC cycles.
     pub delay_cycles: usize,
+    /// Drop a reading the outlier screen finds faulty (with a warning
+    /// naming it) instead of refusing the data.
+    pub drop_outliers: bool,
+    /// Replace files at the outputs' paths that no manifest lists.
+    pub force: bool,
 }
 
 /// One drift campaign: its scenario, settings and result per update strategy.
@@ -69,7 +75,7 @@ pub struct Simulation {
 
 /// Simulate and write the files. `progress` hears what runs.
 pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Simulation> {
-    let planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read)?;
+    let planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read, outliers(req.drop_outliers))?;
     let (machine, plan) = (&planned.machine, &planned.plan);
     let truth = Truth {
         model: &planned.model,
@@ -111,7 +117,7 @@ pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Si
         .out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&machine.name).join("sim"));
-    let written = write_files(&dir, "simulate", &files)?;
+    let written = write_files(&dir, "simulate", &files, WriteOptions { force: req.force })?;
     Ok(Simulation {
         servo_hz: settings.servo_hz,
         delay_cycles: req.delay_cycles,

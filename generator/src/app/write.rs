@@ -27,6 +27,10 @@ use std::path::{Path, PathBuf};
 pub const MANIFEST: &str = ".gantrycomp-manifest";
 /// Name of the staging folder inside an output folder while files are written.
 pub const STAGING: &str = ".gantrycomp-staging";
+/// Name of the lock file inside an output folder while a command writes
+/// there (removed at the end; a run that was killed leaves it unlocked,
+/// and the next run takes it).
+pub const LOCK: &str = ".gantrycomp-lock";
 
 const MANIFEST_HEADER: &str = "\
 # Files that gantrycomp commands wrote in this folder, one `command path` per line.
@@ -72,10 +76,26 @@ impl fmt::Display for Written {
     }
 }
 
+/// How [`write_files`] treats what is already in the folder.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct WriteOptions {
+    /// Replace regular files at the outputs' paths that no manifest lists
+    /// (files gantrycomp did not write; without it they are an error).
+    pub force: bool,
+}
+
 /// Write the files of `command` (`generate`, `simulate`, `report`) under
 /// `dir`, all or none, and remove the files of its previous run there that
-/// it no longer writes (module documentation).
-pub fn write_files(dir: &Path, command: &str, files: &[OutputFile]) -> Result<Written> {
+/// it no longer writes (module documentation). A regular file at an
+/// output's path that no manifest lists is an error naming it unless
+/// `options.force`. The folder is locked ([`LOCK`]) for the whole run: a
+/// second run into it meanwhile is an error saying so.
+pub fn write_files(
+    dir: &Path,
+    command: &str,
+    files: &[OutputFile],
+    options: WriteOptions,
+) -> Result<Written> {
     let new: BTreeSet<&str> = files.iter().map(|f| f.path.as_str()).collect();
     check_paths(dir, files)?;
     if new.len() != files.len() {
@@ -87,6 +107,32 @@ pub fn write_files(dir: &Path, command: &str, files: &[OutputFile]) -> Result<Wr
             "is a file, not a folder: cannot write the outputs there",
         ));
     }
+    let mut created = Vec::new();
+    create_dirs(dir, &mut created)?;
+    let result = match Lock::acquire(dir) {
+        Ok(lock) => {
+            let r = write_locked(dir, command, files, &new, options);
+            lock.release();
+            r
+        }
+        Err(e) => Err(e),
+    };
+    if result.is_err() {
+        for d in created.iter().rev() {
+            let _ = std::fs::remove_dir(d);
+        }
+    }
+    result
+}
+
+/// [`write_files`] with the folder existing and locked.
+fn write_locked(
+    dir: &Path,
+    command: &str,
+    files: &[OutputFile],
+    new: &BTreeSet<&str>,
+    options: WriteOptions,
+) -> Result<Written> {
     let mut manifest = Manifest::read(dir)?;
     // A manifest is only text in the folder: whoever can write there can
     // make it name anything. A stale entry is removed only when it is a
@@ -109,21 +155,18 @@ pub fn write_files(dir: &Path, command: &str, files: &[OutputFile]) -> Result<Wr
     for f in files {
         check_target(dir, &f.path, &stale)?;
     }
-    let mut created = Vec::new();
-    create_dirs(dir, &mut created)?;
+    if !options.force {
+        check_unlisted(dir, files, &manifest)?;
+    }
     let staging = dir.join(STAGING);
-    // A staging folder of a run that was killed: ours by its name.
+    // A staging folder of a run that was killed (the lock says no run is
+    // using it): ours by its name.
     if staging.exists() {
         remove_dir_all(&staging)?;
     }
     let result = stage_and_commit(dir, &staging, command, files, &stale, &mut manifest);
     let cleanup = remove_dir_all(&staging);
-    if let Err(e) = result {
-        for d in created.iter().rev() {
-            let _ = std::fs::remove_dir(d);
-        }
-        return Err(e);
-    }
+    result?;
     cleanup?;
     for p in &stale {
         prune_empty_parents(dir, p);
@@ -194,21 +237,214 @@ fn entry_kind(dir: &Path, rel: &str) -> Entry {
     Entry::Missing
 }
 
-/// Write one file (its folder must exist): in full to a temporary file
-/// beside it, then renamed over it, so that it is never half-written.
+/// The exclusive lock of an output folder: an OS lock (`flock`, or
+/// `LockFileEx` on Windows) on [`LOCK`] inside it, which the system
+/// releases when the process ends however it ends, so a killed run never
+/// leaves the folder locked.
+struct Lock {
+    file: std::fs::File,
+    path: PathBuf,
+}
+
+impl Lock {
+    /// Lock `dir` (which exists), or an error saying that another run is
+    /// writing there. A run that ends removes the file while it still
+    /// holds the lock, so the lock taken here counts only if the path
+    /// still names the file locked; else the path is opened again.
+    fn acquire(dir: &Path) -> Result<Lock> {
+        let path = dir.join(LOCK);
+        for _ in 0..64 {
+            if let Ok(m) = std::fs::symlink_metadata(&path) {
+                if !m.file_type().is_file() {
+                    return Err(io_error(
+                        &path,
+                        "the lock file of the output folder is not a regular file (a symbolic \
+                         link?): remove it",
+                    ));
+                }
+            }
+            let file = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+                .map_err(|source| Error::Io {
+                    path: path.clone(),
+                    source,
+                })?;
+            match file.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) => return Err(busy(dir)),
+                Err(std::fs::TryLockError::Error(source)) => {
+                    return Err(Error::Io { path, source })
+                }
+            }
+            if same_file(&file, &path) {
+                return Ok(Lock { file, path });
+            }
+        }
+        Err(busy(dir))
+    }
+
+    /// Remove the lock file, then unlock it (closing it).
+    fn release(self) {
+        let _ = std::fs::remove_file(&self.path);
+        drop(self.file);
+    }
+}
+
+/// Whether `path` (not followed) is the file `file` has open.
+#[cfg(unix)]
+fn same_file(file: &std::fs::File, path: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (file.metadata(), std::fs::symlink_metadata(path)) {
+        (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+        _ => false,
+    }
+}
+
+/// Whether `path` is the file `file` has open: on Windows an open file
+/// cannot be removed under another process's handle, so it still is when
+/// it exists.
+#[cfg(not(unix))]
+fn same_file(_file: &std::fs::File, path: &Path) -> bool {
+    std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_file())
+}
+
+fn busy(dir: &Path) -> Error {
+    io_error(
+        dir,
+        &format!(
+            "another gantrycomp run is writing to this folder now (it holds {LOCK}): nothing was \
+             written; run again when it has finished, or write to another --out folder"
+        ),
+    )
+}
+
+/// Write one file (its folder must exist), never replacing what is at the
+/// path by something else. Nothing there or a regular file: written in
+/// full to a temporary file beside it, then renamed over it, so that it is
+/// never half-written. A symbolic link: the same for the file it leads to
+/// (the link stays). A FIFO or a character device (`/dev/stdout`, a pipe
+/// to a viewer): written into. A folder, a block device, a socket or a
+/// link that leads nowhere: an error, nothing written.
 pub fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
-    if name.is_empty() || path.is_dir() {
+    if name.is_empty() {
         return Err(io_error(path, "is a folder, not a file"));
     }
-    let tmp = path.with_file_name(format!(".{name}.gantrycomp-tmp"));
-    let written = std::fs::write(&tmp, bytes).map_err(|source| Error::Io {
+    let link = match std::fs::symlink_metadata(path) {
+        Ok(m) => m.file_type().is_symlink(),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            return write_replacing(path, bytes, None)
+        }
+        Err(source) => {
+            return Err(Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })
+        }
+    };
+    // What the path leads to (through any links).
+    let meta = std::fs::metadata(path).map_err(|e| {
+        io_error(
+            path,
+            &format!("is a symbolic link that leads nowhere ({e}): not written; remove the link or write to its target"),
+        )
+    })?;
+    let ft = meta.file_type();
+    if ft.is_file() {
+        // The rename must replace the target, not the link.
+        let target = if link {
+            std::fs::canonicalize(path).map_err(|source| Error::Io {
+                path: path.to_path_buf(),
+                source,
+            })?
+        } else {
+            path.to_path_buf()
+        };
+        return write_replacing(&target, bytes, Some(meta.permissions()));
+    }
+    if ft.is_dir() {
+        return Err(io_error(path, "is a folder, not a file"));
+    }
+    if writable_in_place(&ft) {
+        return write_into(path, bytes);
+    }
+    Err(io_error(
+        path,
+        "is a block device or a socket, not a file: not written (gantrycomp writes regular \
+         files, FIFOs and character devices)",
+    ))
+}
+
+/// FIFOs and character devices take the bytes as a stream.
+#[cfg(unix)]
+fn writable_in_place(ft: &std::fs::FileType) -> bool {
+    use std::os::unix::fs::FileTypeExt;
+    ft.is_fifo() || ft.is_char_device()
+}
+
+#[cfg(not(unix))]
+fn writable_in_place(_ft: &std::fs::FileType) -> bool {
+    false
+}
+
+/// Write `bytes` into the FIFO or device at `path` (opened, never created
+/// or replaced).
+fn write_into(path: &Path, bytes: &[u8]) -> Result<()> {
+    use std::io::Write;
+    let err = |source| Error::Io {
         path: path.to_path_buf(),
         source,
-    });
+    };
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path)
+        .map_err(err)?;
+    f.write_all(bytes).map_err(err)?;
+    f.flush().map_err(err)
+}
+
+/// Write `path` (a regular file or nothing, not a link) through a temporary
+/// file beside it, renamed over it; the old file's permissions kept.
+fn write_replacing(
+    path: &Path,
+    bytes: &[u8],
+    permissions: Option<std::fs::Permissions>,
+) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.gantrycomp-tmp"));
+    let err = |source| Error::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    // A temporary file of a run that was killed (or a link someone put
+    // there): removed, never written through.
+    match std::fs::remove_file(&tmp) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(err(e)),
+        _ => {}
+    }
+    let written = (|| {
+        use std::io::Write;
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .map_err(err)?;
+        f.write_all(bytes).map_err(err)?;
+        if let Some(p) = permissions {
+            f.set_permissions(p).map_err(err)?;
+        }
+        Ok(())
+    })();
     let renamed = written.and_then(|()| rename(&tmp, path));
     if renamed.is_err() {
         let _ = std::fs::remove_file(&tmp);
@@ -277,6 +513,39 @@ fn stage_and_commit(
         }
     }
     result
+}
+
+/// No output replaces a regular file that no manifest of the folder lists:
+/// such a file was not written by gantrycomp (a user's notes, a plan
+/// edited by hand), and the contract leaves those alone. All of them are
+/// named; nothing is written.
+fn check_unlisted(dir: &Path, files: &[OutputFile], manifest: &Manifest) -> Result<()> {
+    let unlisted: Vec<&str> = files
+        .iter()
+        .map(|f| f.path.as_str())
+        .filter(|p| entry_kind(dir, p) == Entry::Regular && !manifest.lists(p))
+        .collect();
+    if unlisted.is_empty() {
+        return Ok(());
+    }
+    let shown: Vec<&str> = unlisted.iter().take(8).copied().collect();
+    Err(io_error(
+        dir,
+        &format!(
+            "{} file{} here that no {MANIFEST} lists (not written by gantrycomp) would be \
+             overwritten: {}{}; nothing was written. Move {} away, or pass --force to replace {}",
+            unlisted.len(),
+            if unlisted.len() == 1 { "" } else { "s" },
+            shown.join(", "),
+            if unlisted.len() > shown.len() {
+                ", …"
+            } else {
+                ""
+            },
+            if unlisted.len() == 1 { "it" } else { "them" },
+            if unlisted.len() == 1 { "it" } else { "them" },
+        ),
+    ))
 }
 
 /// Output paths: relative, `/`-separated names of letters, digits, `_`,
@@ -398,6 +667,11 @@ impl Manifest {
         Ok(m)
     }
 
+    /// Whether any command's entries hold `rel`.
+    fn lists(&self, rel: &str) -> bool {
+        self.entries.values().any(|s| s.contains(rel))
+    }
+
     fn of(&self, command: &str) -> Vec<String> {
         self.entries
             .get(command)
@@ -457,11 +731,12 @@ fn create_dirs(dir: &Path, created: &mut Vec<PathBuf>) -> Result<()> {
         p = d.parent();
     }
     for d in missing.into_iter().rev() {
-        std::fs::create_dir(&d).map_err(|source| Error::Io {
-            path: d.clone(),
-            source,
-        })?;
-        created.push(d);
+        match std::fs::create_dir(&d) {
+            Ok(()) => created.push(d),
+            // Made meanwhile by another run: a folder is what is wanted.
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && d.is_dir() => {}
+            Err(source) => return Err(Error::Io { path: d, source }),
+        }
     }
     Ok(())
 }

@@ -41,6 +41,15 @@ pub struct Args {
     /// machine's [export] controllers.
     #[arg(long, value_delimiter = ',')]
     pub export: Option<Vec<String>>,
+    /// Drop a reading that the outlier screen finds faulty (far from the
+    /// curve of the other positions), with a warning naming its file, line
+    /// and value, instead of refusing the data.
+    #[arg(long)]
+    pub drop_outliers: bool,
+    /// Overwrite files at the outputs' paths that no .gantrycomp-manifest
+    /// lists (files gantrycomp did not write; refused without it).
+    #[arg(long)]
+    pub force: bool,
 }
 
 pub fn run(a: Args) -> Result<()> {
@@ -52,6 +61,8 @@ pub fn run(a: Args) -> Result<()> {
         templates: a.templates.as_deref(),
         export: a.export.as_deref(),
         st_dialect: a.st_dialect,
+        drop_outliers: a.drop_outliers,
+        force: a.force,
     })?;
     print_summary(&g);
     Ok(())

@@ -16,8 +16,9 @@ pub struct Args {
     /// A second measurement of the same targets (after compensation).
     #[arg(long, num_args = 1.., value_parser = parse_source)]
     pub after: Vec<Source>,
-    /// Component (EXX1, EXX2, EYY, EZZ). Default: the first one in the
-    /// files. Also the component of laser files that do not name theirs.
+    /// Component (EXX1, EXX2, EYY, EZZ). Default: the one positioning
+    /// component of the files (files of several must name one). Also the
+    /// component of laser files that do not name theirs.
     #[arg(long)]
     pub component: Option<String>,
     /// Output format.

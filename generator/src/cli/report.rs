@@ -26,6 +26,15 @@ pub struct Args {
     /// paper's velocity-dependence data).
     #[arg(long, num_args = 1.., value_parser = parse_source)]
     pub real: Vec<Source>,
+    /// Drop a reading that the outlier screen finds faulty (far from the
+    /// curve of the other positions), with a warning naming its file, line
+    /// and value, instead of refusing the data.
+    #[arg(long)]
+    pub drop_outliers: bool,
+    /// Overwrite files at the outputs' paths that no .gantrycomp-manifest
+    /// lists (files gantrycomp did not write; refused without it).
+    #[arg(long)]
+    pub force: bool,
     #[command(flatten)]
     pub laser: LaserArgs,
 }
@@ -37,6 +46,8 @@ pub fn run(a: Args) -> Result<()> {
         read: a.laser.options(),
         out: a.out.as_deref(),
         real: &a.real,
+        drop_outliers: a.drop_outliers,
+        force: a.force,
     })?;
     eprintln!("{written}");
     Ok(())

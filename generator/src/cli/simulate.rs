@@ -30,6 +30,15 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Text)]
     pub format: Format,
+    /// Drop a reading that the outlier screen finds faulty (far from the
+    /// curve of the other positions), with a warning naming its file, line
+    /// and value, instead of refusing the data.
+    #[arg(long)]
+    pub drop_outliers: bool,
+    /// Overwrite files at the outputs' paths that no .gantrycomp-manifest
+    /// lists (files gantrycomp did not write; refused without it).
+    #[arg(long)]
+    pub force: bool,
     #[command(flatten)]
     pub laser: LaserArgs,
 }
@@ -43,6 +52,8 @@ pub fn run(a: Args) -> Result<()> {
             out: a.out.as_deref(),
             no_effects: a.no_effects,
             delay_cycles: a.delay_cycles,
+            drop_outliers: a.drop_outliers,
+            force: a.force,
         },
         &progress,
     )?;

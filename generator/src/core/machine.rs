@@ -474,25 +474,7 @@ fn validate_axis(
         )
     })?;
     if let Some(p) = &c.cam_positions_mm {
-        let ok = p.len() >= 2
-            && p.len() <= MAX_CAM_INTERVALS as usize + 1
-            && p.iter().all(|v| v.is_finite())
-            && p.windows(2).all(|w| w[0] < w[1])
-            && p[0] == 0.0
-            && p[p.len() - 1] == c.stroke_mm;
-        if !ok {
-            return Err(bad(
-                t,
-                "cam_positions_mm",
-                format!(
-                    "must be 2 … {} strictly ascending positions from 0 to the stroke {} mm \
-                     (got {} positions)",
-                    MAX_CAM_INTERVALS as usize + 1,
-                    c.stroke_mm,
-                    p.len()
-                ),
-            ));
-        }
+        check_cam_positions(p, c.stroke_mm).map_err(|m| bad(t, "cam_positions_mm", m))?;
     }
     if c.feeds_mm_min.len() > MAX_FEEDS {
         return Err(bad(
@@ -517,6 +499,53 @@ fn validate_axis(
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// A non-equidistant cam grid: 2 … `MAX_CAM_INTERVALS + 1` finite
+/// positions from 0 to the stroke, each step at least the finest
+/// equidistant spacing (`stroke / MAX_CAM_INTERVALS`, the bound of
+/// `cam_spacing_mm`). A step of 1e-300 mm is ascending in f64 but one
+/// position in the runtime's f32 (and in any controller's table): refused
+/// here at its key, not later by the runtime without one.
+fn check_cam_positions(p: &[f64], stroke_mm: f64) -> std::result::Result<(), String> {
+    let max_points = MAX_CAM_INTERVALS as usize + 1;
+    let shape = format!(
+        "must be 2 … {max_points} strictly ascending positions from 0 to the stroke {stroke_mm} mm"
+    );
+    if p.len() < 2 || p.len() > max_points {
+        return Err(format!("{shape} (got {} positions)", p.len()));
+    }
+    if let Some(i) = p.iter().position(|v| !v.is_finite()) {
+        return Err(format!("{shape} (position {} is {})", i + 1, p[i]));
+    }
+    if p[0] != 0.0 || p[p.len() - 1] != stroke_mm {
+        return Err(format!(
+            "{shape} (got {} … {} mm)",
+            p[0],
+            p[p.len() - 1]
+        ));
+    }
+    let min_step = stroke_mm / MAX_CAM_INTERVALS;
+    if let Some(i) = p.windows(2).position(|w| !(w[1] - w[0] >= min_step)) {
+        let (a, b) = (p[i], p[i + 1]);
+        return Err(if b <= a {
+            format!(
+                "{shape}: position {} ({b} mm) does not follow position {} ({a} mm)",
+                i + 2,
+                i + 1
+            )
+        } else {
+            format!(
+                "positions {} and {} ({a} and {b} mm) are {} mm apart: every step must be at \
+                 least {min_step} mm (the stroke / {MAX_CAM_INTERVALS}, the finest \
+                 cam_spacing_mm), else neighbouring points are one in the runtime's f32",
+                i + 1,
+                i + 2,
+                b - a
+            )
+        });
     }
     Ok(())
 }

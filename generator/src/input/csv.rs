@@ -9,7 +9,7 @@
 use super::{Direction, FileRequest, Format, Measurements, MoveAxis, Parsed, Point};
 use crate::core::components::{Axis, Component, Kind, UnknownComponent};
 use crate::core::error::{Error, Result};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
 
 /// The project CSV in the format table of [`crate::input`].
@@ -317,7 +317,51 @@ impl Columns {
     }
 }
 
+/// Every run is one component, direction, axis and feed, and reads a
+/// position once at a time.
 fn check_runs(points: &[Point], path: &Path) -> Result<()> {
+    check_consistent_runs(points, path)?;
+    check_readings_once(points, path)
+}
+
+/// Two rows of one run at one position and one `time_s` are one reading
+/// given twice (a copy, or a typo beside the real value), which the
+/// profile would average silently. A run's readings at one position are a
+/// time series only with their own times (a `.rtx` capture, converted);
+/// a repeated pass is a run of its own. The key is the position to 1 nm,
+/// as the profile groups targets.
+fn check_readings_once(points: &[Point], path: &Path) -> Result<()> {
+    let mut first: HashMap<(&str, [i64; 3], u64), &Point> = HashMap::with_capacity(points.len());
+    for p in points {
+        let pos = p.pos_mm.map(|x| (x * 1e6).round() as i64);
+        // `+ 0.0` makes −0 and 0 one key.
+        let key = (p.run.as_str(), pos, (p.time_s + 0.0).to_bits());
+        let Some(f) = first.insert(key, p) else {
+            continue;
+        };
+        let axis = match p.axis {
+            MoveAxis::One(a) => a,
+            MoveAxis::Xyz => Axis::X,
+        };
+        let [x, y, z] = p.pos_mm;
+        return Err(Error::input(
+            path,
+            Some(p.line),
+            Some(&format!("{}_mm", axis.name())),
+            format!(
+                "run `{}` has a second reading at x = {x}, y = {y}, z = {z} mm and time_s = {} \
+                 (first on line {}): {} there, {} here; give each reading once (a repeated pass \
+                 is a run of its own)",
+                p.run, p.time_s, f.line, f.value, p.value
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Every row of a run has the component, direction, axis and feed of its
+/// first row.
+fn check_consistent_runs(points: &[Point], path: &Path) -> Result<()> {
     let mut first: BTreeMap<&str, &Point> = BTreeMap::new();
     // A run's rows mostly follow each other: its first row is at hand.
     let mut last: Option<&Point> = None;

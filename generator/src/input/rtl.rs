@@ -14,9 +14,12 @@
 //! `ENVIRONMENT` section (`Date Time`; the fitted `Mat temp` sensors).
 
 use super::laser::{self, At};
-use super::{Direction, FileRequest, Format, Measurements, MoveAxis, Parsed, Point};
+use super::{
+    Direction, FileRequest, Format, Measurements, MoveAxis, Parsed, Point, MAX_ABS_POSITION_MM,
+    TRAVEL_TOLERANCE_MM,
+};
 use crate::core::components::Component;
-use crate::core::error::Result;
+use crate::core::error::{show, Result};
 use std::collections::BTreeMap;
 
 /// `.rtl` in the format table of [`crate::input`].
@@ -29,6 +32,11 @@ pub(super) const FORMAT: Format = Format {
 
 /// A material sensor at this value, start and end, is not fitted.
 const NO_SENSOR_C: f64 = -10.0;
+/// The material temperatures a reading may have, °C: the span of the
+/// sensors a laser system fits to a machine, with margin. Beyond it (below
+/// absolute zero, a sentinel of another writer, a unit mix-up) the mean
+/// would be a number no machine had, silently.
+const MATERIAL_RANGE_C: [f64; 2] = [-40.0, 100.0];
 
 /// The first non-blank line is `HEADER::` (the `.rtx` format, which starts
 /// the same way, is tried first).
@@ -74,6 +82,16 @@ fn parse(bytes: &[u8], req: &FileRequest<'_>) -> Result<Parsed> {
         section("DEVIATIONS")?,
     );
 
+    for sec in [target_data, runs] {
+        unique_keys(at, sec, |_| true)?;
+    }
+    if let Some(sec) = sections.get("ENVIRONMENT") {
+        unique_keys(at, sec, |_| true)?;
+    }
+    // Free text otherwise: only the key this reader takes from it.
+    if let Some(sec) = sections.get("USER-TEXT") {
+        unique_keys(at, sec, |k| k == "axis")?;
+    }
     let targets = Targets::read(at, target_data)?;
     let axis_text = sections.get("USER-TEXT").and_then(|sec| {
         sec.lines.iter().find_map(|&(n, s)| {
@@ -93,6 +111,7 @@ fn parse(bytes: &[u8], req: &FileRequest<'_>) -> Result<Parsed> {
     )?;
 
     let component = laser::drive_component(req, axis_text, last_line)?;
+    targets.check_travel(at, component, req.options.travel_mm)?;
     let feed_mm_min = laser::feed(req)?;
     if req.options.full_rows && env.clock_s.is_none() {
         (req.options.warn)(&at.warning(
@@ -187,6 +206,29 @@ fn sections<'a>(at: At<'_>, body: &[(u64, &'a str)]) -> Result<BTreeMap<&'a str,
         }
     }
     Ok(sections)
+}
+
+/// No key of `sec` for which `checked` holds (its lower-cased, blank
+/// collapsed form) is given twice: the reader would take one of the two
+/// values without a word (a repeated `Mat temp 1` was a third sensor).
+fn unique_keys(at: At<'_>, sec: &Section<'_>, checked: impl Fn(&str) -> bool) -> Result<()> {
+    let mut first: BTreeMap<String, u64> = BTreeMap::new();
+    for &(n, s) in &sec.lines {
+        let Some((key, raw, _)) = laser::key_value(s) else {
+            continue;
+        };
+        if !checked(&key) {
+            continue;
+        }
+        if let Some(line) = first.insert(key, n) {
+            return Err(at.at(
+                n,
+                raw,
+                format!("`{raw}` is given twice (first on line {line}): give it once"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// The sorted run numbers of the readings, checked against `Run-count`
@@ -341,6 +383,8 @@ fn short(s: &str) -> String {
 struct Targets {
     /// Target positions in list order, mm.
     positions: Vec<f64>,
+    /// The line of each target.
+    lines: Vec<u64>,
     /// `Flags` with 1 as its second value.
     unidirectional: bool,
 }
@@ -350,6 +394,7 @@ impl Targets {
         let mut count: Option<(i64, u64)> = None;
         let mut list: Option<u64> = None;
         let mut positions = Vec::new();
+        let mut lines = Vec::new();
         let mut flags = Vec::new();
         let mut in_list = false;
         for &(n, s) in &sec.lines {
@@ -382,7 +427,16 @@ impl Targets {
             };
             for tok in numbers.split_whitespace() {
                 let field = format!("targets[{}]", positions.len() + 1);
-                positions.push(at.number(n, &field, tok)?);
+                let p = at.number(n, &field, tok)?;
+                if p.abs() > MAX_ABS_POSITION_MM {
+                    return Err(at.at(
+                        n,
+                        &field,
+                        format!("{} mm is beyond ±{MAX_ABS_POSITION_MM:e} mm", show(p)),
+                    ));
+                }
+                positions.push(p);
+                lines.push(n);
             }
         }
         let Some((count, count_line)) = count else {
@@ -404,23 +458,41 @@ impl Targets {
                 ),
             ));
         }
-        for (i, p) in positions.iter().enumerate() {
-            if let Some(j) = positions.iter().take(i).position(|q| q == p) {
+        check_order(at, &positions, &lines, list_line)?;
+        Ok(Targets {
+            positions,
+            lines,
+            unidirectional: flags.get(1) == Some(&1),
+        })
+    }
+
+    /// Every target within the travel of the component's axis (when the
+    /// data are read for a machine), at the target's own line: the reading
+    /// rows only repeat its index.
+    fn check_travel(
+        &self,
+        at: At<'_>,
+        component: Component,
+        travel_mm: Option<[f64; 3]>,
+    ) -> Result<()> {
+        let (Some(travel), Some(axis)) = (travel_mm, component.moving_axis()) else {
+            return Ok(());
+        };
+        let stroke = travel[axis.index()];
+        let a = axis.name();
+        for (i, (&p, &n)) in self.positions.iter().zip(&self.lines).enumerate() {
+            if p < -TRAVEL_TOLERANCE_MM || p > stroke + TRAVEL_TOLERANCE_MM {
                 return Err(at.at(
-                    list_line,
-                    "Targets",
+                    n,
+                    &format!("targets[{}]", i + 1),
                     format!(
-                        "targets[{}] and targets[{}] are both {p} mm: positions must differ",
-                        j + 1,
-                        i + 1
+                        "{p} mm is outside the travel of axis {a}, 0 … {stroke} mm \
+                         (`axes.{a}.stroke_mm` of the machine)"
                     ),
                 ));
             }
         }
-        Ok(Targets {
-            positions,
-            unidirectional: flags.get(1) == Some(&1),
-        })
+        Ok(())
     }
 
     /// The direction of the runs that travel in list order: `+` when the
@@ -431,6 +503,53 @@ impl Targets {
             _ => Direction::Forward,
         }
     }
+}
+
+/// The targets strictly ascending or strictly descending, in one pass:
+/// odd runs travel the list in order and even runs back, so a list out of
+/// order would make a run approach some targets from the other side than
+/// its direction says (ISO 230-2 approaches every target of a run from one
+/// side). Two equal targets are named as such.
+fn check_order(at: At<'_>, positions: &[f64], lines: &[u64], list_line: u64) -> Result<()> {
+    let ascending = match positions {
+        [a, b, ..] => b > a,
+        _ => return Ok(()),
+    };
+    for (i, w) in positions.windows(2).enumerate() {
+        let (a, b) = (w[0], w[1]);
+        let line = lines.get(i + 1).copied().unwrap_or(list_line);
+        if a == b {
+            return Err(at.at(
+                line,
+                "Targets",
+                format!(
+                    "targets[{}] and targets[{}] are both {a} mm: positions must differ",
+                    i + 1,
+                    i + 2
+                ),
+            ));
+        }
+        if (b > a) != ascending {
+            let (first, then) = if ascending {
+                ("ascends", "descends")
+            } else {
+                ("descends", "ascends")
+            };
+            return Err(at.at(
+                line,
+                "Targets",
+                format!(
+                    "the Targets list is out of order: it {first} from targets[1], then {then} \
+                     from targets[{}] = {a} mm to targets[{}] = {b} mm. Runs travel the list in \
+                     order (odd runs) and back (even runs), so every target of a run must be \
+                     approached from the same side: list the targets in travel order",
+                    i + 1,
+                    i + 2
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 /// `Run-count` of the `RUNS::` section and its line.
@@ -523,6 +642,40 @@ fn table<'a>(
     Ok((table_line, readings))
 }
 
+/// A fitted material sensor's start and end temperatures, °C: −10 at one
+/// end only is the mark of a missing sensor beside a reading (a sensor is
+/// fitted for the whole test or not at all; as −10 °C it would pull the
+/// mean down by degrees), and each within [`MATERIAL_RANGE_C`].
+fn check_sensor(at: At<'_>, n: u64, raw: &str, pair: [f64; 2]) -> Result<[f64; 2]> {
+    if pair.contains(&NO_SENSOR_C) {
+        return Err(at.at(
+            n,
+            raw,
+            format!(
+                "{} °C at the start, {} °C at the end: {NO_SENSOR_C} marks a sensor that is not \
+                 fitted, at both ends; at one end only it is no temperature (write \
+                 `{NO_SENSOR_C} {NO_SENSOR_C}` for a sensor not fitted, or the reading)",
+                pair[0], pair[1]
+            ),
+        ));
+    }
+    let [lo, hi] = MATERIAL_RANGE_C;
+    for (v, when) in pair.iter().zip(["start", "end"]) {
+        if !(lo..=hi).contains(v) {
+            return Err(at.at(
+                n,
+                raw,
+                format!(
+                    "{} °C at the {when} is no material temperature of a machine (expected \
+                     {lo} … {hi} °C; {NO_SENSOR_C} at both ends marks a sensor not fitted)",
+                    show(*v)
+                ),
+            ));
+        }
+    }
+    Ok(pair)
+}
+
 /// What the `ENVIRONMENT::` section gives the rows.
 #[derive(Default)]
 struct Environment {
@@ -550,7 +703,7 @@ impl Environment {
                 };
                 let pair = [at.number(n, raw, start)?, at.number(n, raw, end)?];
                 if pair != [NO_SENSOR_C; 2] {
-                    sensors.push(pair);
+                    sensors.push(check_sensor(at, n, raw, pair)?);
                 }
             } else if key == "date time" {
                 let quoted: Vec<&str> = value.split('"').skip(1).step_by(2).collect();
