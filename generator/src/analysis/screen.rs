@@ -201,7 +201,11 @@ pub fn screened(c: Component) -> bool {
 /// Screen every component of `m` that the error model fits (its profile
 /// over all runs, polynomials up to `max_order`): an outlier is an error at
 /// its row, or with [`OutlierPolicy::Drop`] removed from `m` and returned.
-pub fn screen(m: &mut Measurements, max_order: usize, policy: OutlierPolicy) -> Result<Vec<Dropped>> {
+pub fn screen(
+    m: &mut Measurements,
+    max_order: usize,
+    policy: OutlierPolicy,
+) -> Result<Vec<Dropped>> {
     let mut dropped = Vec::new();
     for c in m.components() {
         if screened(c) {
@@ -394,7 +398,12 @@ mod tests {
             .collect();
         let f = |x: f64| coef[0] + coef[1] * x + coef[2] * x * x;
         let xk = (xs[k] - 1000.0) / 1000.0;
-        assert!((o.expected - f(xk)).abs() < 1e-9, "{} vs {}", o.expected, f(xk));
+        assert!(
+            (o.expected - f(xk)).abs() < 1e-9,
+            "{} vs {}",
+            o.expected,
+            f(xk)
+        );
         // s² of the refit on 10 − 3 = 7 degrees of freedom; the standard
         // error of its prediction at x_k: s·√(1 + v(A⁻¹)v).
         let s2: f64 = xr

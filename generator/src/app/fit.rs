@@ -1,11 +1,11 @@
 //! `gantrycomp fit`: one component's orthogonal-polynomial fit with its
 //! ANOVA, and the direction test when the file holds both directions.
 
+use super::pipeline::outliers;
 use crate::analysis::fit::{fit as fit_curve, lack_of_fit, Fit, LackOfFit};
+use crate::analysis::screen;
 use crate::core::components::Component;
 use crate::core::error::{Error, Result};
-use super::pipeline::outliers;
-use crate::analysis::screen;
 use crate::input::{self, ReadOptions, Source, Warning};
 use crate::model::{directions, lack_of_fit_of, Directions};
 use serde::Serialize;
@@ -61,7 +61,12 @@ pub fn fit(req: &FitRequest<'_>) -> Result<FitReport> {
     if screen::screened(c) {
         let policy = outliers(req.drop_outliers);
         for d in screen::screen_component(&mut m, c, req.run, requested, policy)? {
-            (read.warn)(&Warning::new(&m.file, Some(d.line), Some("value"), d.to_string()));
+            (read.warn)(&Warning::new(
+                &m.file,
+                Some(d.line),
+                Some("value"),
+                d.to_string(),
+            ));
         }
     }
     let profile = m.profile(c, req.run)?;

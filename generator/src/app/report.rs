@@ -32,7 +32,12 @@ pub struct ReportRequest<'a> {
 
 /// Fit, plan, simulate and diagnose, and write `index.html` with the SVGs.
 pub fn report(req: &ReportRequest<'_>) -> Result<Written> {
-    let p = pipeline::load_and_plan_from(req.machine, req.measured, &req.read, outliers(req.drop_outliers))?;
+    let p = pipeline::load_and_plan_from(
+        req.machine,
+        req.measured,
+        &req.read,
+        outliers(req.drop_outliers),
+    )?;
     // The diagnosis compares feeds and times: the real runs need them.
     let real_read = ReadOptions {
         full_rows: true,

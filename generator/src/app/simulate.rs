@@ -75,7 +75,12 @@ pub struct Simulation {
 
 /// Simulate and write the files. `progress` hears what runs.
 pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Simulation> {
-    let planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read, outliers(req.drop_outliers))?;
+    let planned = pipeline::load_and_plan_from(
+        req.machine,
+        req.measured,
+        &req.read,
+        outliers(req.drop_outliers),
+    )?;
     let (machine, plan) = (&planned.machine, &planned.plan);
     let truth = Truth {
         model: &planned.model,

@@ -54,6 +54,28 @@ pub struct Machine {
     /// Compensation tables exported for other controllers (optional).
     #[serde(default)]
     pub export: ExportSettings,
+    /// Effects beyond the calibrated model that the plan compensates
+    /// (optional).
+    #[serde(default, skip_serializing_if = "EffectsSettings::is_empty")]
+    pub effects: EffectsSettings,
+}
+
+/// `[effects]`: the effects file whose compensation `generate` adds to the
+/// plan (what `diagnose --effects-out` writes, reviewed by a human).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSettings {
+    /// Path of the effects file, relative to the machine file's folder;
+    /// `generate --effects` replaces it. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<std::path::PathBuf>,
+}
+
+impl EffectsSettings {
+    /// Whether no effects file is set.
+    pub fn is_empty(&self) -> bool {
+        self.file.is_none()
+    }
 }
 
 /// `[export]`: which controllers' compensation tables `generate` writes
@@ -521,11 +543,7 @@ fn check_cam_positions(p: &[f64], stroke_mm: f64) -> std::result::Result<(), Str
         return Err(format!("{shape} (position {} is {})", i + 1, p[i]));
     }
     if p[0] != 0.0 || p[p.len() - 1] != stroke_mm {
-        return Err(format!(
-            "{shape} (got {} … {} mm)",
-            p[0],
-            p[p.len() - 1]
-        ));
+        return Err(format!("{shape} (got {} … {} mm)", p[0], p[p.len() - 1]));
     }
     let min_step = stroke_mm / MAX_CAM_INTERVALS;
     if let Some(i) = p.windows(2).position(|w| !(w[1] - w[0] >= min_step)) {
