@@ -5,7 +5,7 @@
 //! compiled in). Unknown keys and out-of-range values are errors naming the key.
 
 use crate::core::components::Axis;
-use crate::core::error::{Error, Result};
+use crate::core::error::{show, Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -546,7 +546,10 @@ fn check_cam_positions(p: &[f64], stroke_mm: f64) -> std::result::Result<(), Str
         return Err(format!("{shape} (got {} … {} mm)", p[0], p[p.len() - 1]));
     }
     let min_step = stroke_mm / MAX_CAM_INTERVALS;
-    if let Some(i) = p.windows(2).position(|w| !(w[1] - w[0] >= min_step)) {
+    // Steps of exactly the finest spacing, computed as i·step, may round
+    // below it in the last bit.
+    let least = min_step * (1.0 - 1e-9);
+    if let Some(i) = p.windows(2).position(|w| !(w[1] - w[0] >= least)) {
         let (a, b) = (p[i], p[i + 1]);
         return Err(if b <= a {
             format!(
@@ -556,12 +559,15 @@ fn check_cam_positions(p: &[f64], stroke_mm: f64) -> std::result::Result<(), Str
             )
         } else {
             format!(
-                "positions {} and {} ({a} and {b} mm) are {} mm apart: every step must be at \
-                 least {min_step} mm (the stroke / {MAX_CAM_INTERVALS}, the finest \
-                 cam_spacing_mm), else neighbouring points are one in the runtime's f32",
+                "positions {} and {} ({} and {} mm) are {} mm apart: every step must be at \
+                 least {} mm (the stroke / {MAX_CAM_INTERVALS}, the finest cam_spacing_mm), \
+                 else neighbouring points are one in the runtime's f32",
                 i + 1,
                 i + 2,
-                b - a
+                show(a),
+                show(b),
+                show(b - a),
+                show(min_step)
             )
         });
     }
