@@ -3,12 +3,15 @@
 
 use super::pipeline;
 use super::write::write_file;
-use crate::core::components::Component;
+use crate::core::components::{Component, Kind};
 use crate::core::error::{Error, Result};
+use crate::core::machine::Machine;
 use crate::diagnose::{analyse, Report};
 use crate::input::{self, ReadOptions, Source};
 use crate::input::{Measurements, Point};
+use crate::model::{first_order_tool_error_um, Errors};
 use serde::Serialize;
+use std::collections::BTreeSet;
 use std::fmt;
 use std::path::Path;
 
@@ -43,6 +46,7 @@ pub fn diagnose(req: &DiagnoseRequest<'_>, progress: &dyn Fn(&str)) -> Result<Di
     let cal = input::read_many(req.calibration, &read)?;
     let real = input::read_many(req.measured, &read)?;
     check_comparable(&cal, &real)?;
+    check_calibrated(&cal, &real, &machine)?;
     progress(&format!("diagnosing {} points ...", real.points.len()));
     let d = analyse(&cal, &real, &machine)?;
     if let Some(path) = req.plot {
@@ -112,6 +116,100 @@ fn check_comparable(cal: &Measurements, real: &Measurements) -> Result<()> {
         ));
     }
     Ok(())
+}
+
+/// Below this weight (µm per µm or µrad: a lever under 1 mm) a component
+/// does not count among those a tool-centre value depends on: 1 µrad times
+/// it is under 1 nm.
+const LEAST_WEIGHT: f64 = 1e-3;
+
+/// What the simulation of `p` depends on that `calibrated` lacks: the
+/// components of its tool-centre relation (§1 of the contract, at its
+/// position, with the machine's tool offset) or the geometric component
+/// itself. A component at the start of its own axis (position 0, where a
+/// laser profile is zeroed: the datum) reads 0 there measured or not.
+fn lacking(machine: &Machine, p: &Point, calibrated: &BTreeSet<Component>) -> Vec<Component> {
+    let tool = match p.component {
+        Component::TX => Some(0),
+        Component::TY => Some(1),
+        Component::TZ => Some(2),
+        _ => None,
+    };
+    let needs: Vec<Component> = match tool {
+        None if p.component.kind() == Kind::Squareness => Vec::new(),
+        None => vec![p.component],
+        Some(k) => Component::ALL
+            .iter()
+            .copied()
+            .filter(|c| c.is_geometric())
+            .filter(|&c| {
+                let mut e = Errors::default();
+                e.set(c, 1.0);
+                let w = first_order_tool_error_um(
+                    &e,
+                    p.pos_mm,
+                    &machine.gantry,
+                    machine.tool.offset_mm,
+                )[k];
+                w.abs() >= LEAST_WEIGHT
+            })
+            .filter(|c| c.moving_axis().is_none_or(|a| p.pos_mm[a.index()] != 0.0))
+            .collect(),
+    };
+    needs
+        .into_iter()
+        .filter(|c| !calibrated.contains(c))
+        .collect()
+}
+
+/// Every component the simulation of the measured runs depends on is in
+/// the calibration. An uncalibrated one is simulated as zero, so its whole
+/// contribution (a straightness, a squareness times its lever) would read
+/// as a gap, and the diagnosis would explain it by an effect (an Abbe lever
+/// of metres): an error naming the components, the first row that needs
+/// them and its position.
+fn check_calibrated(cal: &Measurements, real: &Measurements, machine: &Machine) -> Result<()> {
+    let calibrated: BTreeSet<Component> = cal.components().into_iter().collect();
+    let mut missing: BTreeSet<Component> = BTreeSet::new();
+    let mut first: Option<(&Point, Vec<Component>)> = None;
+    // Runs hold few distinct positions of the other axes: one check per
+    // component and position.
+    let mut seen: BTreeSet<(Component, [u64; 3])> = BTreeSet::new();
+    for p in &real.points {
+        if !seen.insert((p.component, p.pos_mm.map(f64::to_bits))) {
+            continue;
+        }
+        let lack = lacking(machine, p, &calibrated);
+        if lack.is_empty() {
+            continue;
+        }
+        missing.extend(lack.iter().copied());
+        if first.is_none() {
+            first = Some((p, lack));
+        }
+    }
+    let Some((p, lack)) = first else {
+        return Ok(());
+    };
+    let names = |v: &mut dyn Iterator<Item = &Component>| {
+        v.map(|c| c.name()).collect::<Vec<_>>().join(", ")
+    };
+    let [x, y, z] = p.pos_mm;
+    Err(Error::input(
+        &real.file,
+        Some(p.line),
+        Some("component"),
+        format!(
+            "{} at x = {x}, y = {y}, z = {z} mm depends on {}, which the calibration {} does \
+             not hold (not calibrated: {} in all): the simulation would read them as zero and \
+             their whole contribution as a gap to explain. Add their measurements to the \
+             calibration, or diagnose runs that need only calibrated components",
+            p.component,
+            names(&mut lack.iter()),
+            cal.file.display(),
+            names(&mut missing.iter())
+        ),
+    ))
 }
 
 /// The report's text.

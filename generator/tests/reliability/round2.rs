@@ -575,3 +575,68 @@ fn c7_iso230_names_the_components_it_cannot_choose_between() {
     );
     assert!(o.status.success(), "{}", stderr(&o));
 }
+
+// ---------------------------------------------------------------- B5
+
+/// Tool-centre runs at y = 500, z = 15 mm against a calibration of the X
+/// components only: TX there depends on EXY, EXZ, EBY, EC0Y and EB0Z
+/// (contract §1), which the simulation would read as zero and the
+/// diagnosis as a gap (it found an Abbe lever of −1 544 mm). An error
+/// naming them; with the full calibration the same runs are diagnosed.
+#[test]
+fn b5_diagnose_names_the_components_the_calibration_lacks() {
+    let d = scratch("b5");
+    let ms = measurements();
+    let x_only = ["EXX1", "EXX2", "EYX", "EZX", "EAX", "EBX", "ECX"];
+    let cal: String = ms
+        .lines()
+        .filter(|l| l.starts_with("run,") || x_only.contains(&l.split(',').nth(1).unwrap_or("")))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let cal = write(&d, "cal_x.csv", &cal);
+    // TX = −0.05 µm/mm · x with ±0.3 µm of alternating noise, three runs.
+    let mut tc = format!("{HEAD}\n");
+    for r in 0..3 {
+        for i in 0..11 {
+            let x = 200 * i;
+            let noise = if (i + r) % 2 == 0 { 0.3 } else { -0.3 };
+            tc += &format!(
+                "tx-r{r},TX,x,+,3000,{},,{x},500,15,{}\n",
+                600 * r,
+                -0.05 * x as f64 + noise
+            );
+        }
+    }
+    let tc = write(&d, "tc.csv", &tc);
+    let o = run_in(&d, &["diagnose", "--calibration", &cal, "--measured", &tc]);
+    failed_with(
+        &o,
+        1,
+        &[
+            "tc.csv:2: `component`",
+            "TX at x = 0, y = 500, z = 15 mm depends on EXY, EXZ, EBY, EC0Y, EB0Z",
+            "cal_x.csv",
+        ],
+    );
+    let full = format!("{DATA}/measurements.csv");
+    let o = run_in(&d, &["diagnose", "--calibration", &full, "--measured", &tc]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A measured geometric component the calibration lacks (EZZ is not in
+    // the bundled data), beside one it holds.
+    assert!(!ms.contains(",EZZ,"));
+    let mut both = format!("{HEAD}\n");
+    for i in 0..11 {
+        both += &format!("a,EXX1,x,+,3000,0,,{},0,0,{}\n", 200 * i, i as f64 * -3.0);
+        both += &format!("b,EZZ,z,+,3000,0,,0,0,{},{}\n", 3 * i, i as f64 * 0.5);
+    }
+    let both = write(&d, "both.csv", &both);
+    let o = run_in(
+        &d,
+        &["diagnose", "--calibration", &full, "--measured", &both],
+    );
+    failed_with(
+        &o,
+        1,
+        &["both.csv:3: `component`: EZZ at x = 0, y = 0, z = 0 mm depends on EZZ"],
+    );
+}
