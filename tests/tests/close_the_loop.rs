@@ -176,7 +176,7 @@ fn shrink_pct(c: &Campaign) -> (f64, String) {
         .plan()
         .unwrap_or_else(|e| panic!("{}: {e}", c.name));
     let with = inputs
-        .plan_with_effects(&|_| {}, Some(file))
+        .plan_with_effects(&|_| {}, Some(file), Default::default())
         .unwrap_or_else(|e| panic!("{}: {e}", c.name));
     let Expect::Effect { components, .. } = &c.expect else {
         panic!("{}: not a case with an effect", c.name);

@@ -2,7 +2,8 @@
 //! every backend's files.
 
 use super::pipeline;
-use super::write::{write_files, Written};
+use super::pipeline::outliers;
+use super::write::{write_files, WriteOptions, Written};
 use crate::backend::export::{self, Report};
 use crate::backend::templates::Templates;
 use crate::core::error::{Error, Result};
@@ -38,6 +39,11 @@ pub struct GenerateRequest<'a> {
     /// --effects-out` wrote), replacing the machine's `[effects] file`;
     /// `None`: the machine's, if any.
     pub effects: Option<&'a Path>,
+    /// Drop a reading the outlier screen finds faulty (with a warning
+    /// naming it) instead of refusing the data.
+    pub drop_outliers: bool,
+    /// Replace files at the outputs' paths that no manifest lists.
+    pub force: bool,
 }
 
 /// What was generated: the model and plan, and where they went.
@@ -69,7 +75,8 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
     };
     let inputs = pipeline::load_from(req.machine, req.measured, &req.read)?;
     let effects = super::effects::load(req.machine, &inputs.machine, req.effects)?;
-    let mut planned = inputs.plan_with_effects(req.read.warn, effects)?;
+    let mut planned =
+        inputs.plan_with_effects(req.read.warn, effects, outliers(req.drop_outliers))?;
     if let Some(names) = req.export {
         export::resolve(names).map_err(|e| Error::Usage(format!("--export: {e}")))?;
         planned.machine.export.controllers = names.to_vec();
@@ -83,7 +90,7 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         .out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&planned.machine.name));
-    let written = write_files(&dir, "generate", &files)?;
+    let written = write_files(&dir, "generate", &files, WriteOptions { force: req.force })?;
     Ok(Generated {
         machine: planned.machine.name,
         model: planned.model,
