@@ -1,8 +1,58 @@
 //! The per-cycle engine: table lookup, terms, supervision, direction
 //! selection and the bumpless plan swap.
 
-use crate::plan::{evaluate, segment, Limits, PlanView, Seg, AXES, MAX_SLAVES, MAX_TABLES};
+use crate::plan::{
+    evaluate, segment, Limits, PlanView, Seg, TemperatureDef, AXES, INPUT_VALUES,
+    MAX_SLAVES, MAX_TABLES, MAX_TEMPERATURES,
+};
 use crate::Real;
+
+/// What the engine receives each cycle: the master positions and
+/// commanded velocities, and the format-2 inputs (temperatures, time since
+/// power-on). [`Inputs::new`] leaves the format-2 inputs without a reading
+/// (NaN), which a format-1 plan never reads and a format-2 plan holds at
+/// their initial values (setting [`Status::INPUT_HELD`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inputs<T> {
+    /// Master positions X, Y, Z, mm (finite, else the cycle faults).
+    pub q_mm: [T; AXES],
+    /// Commanded master velocities X, Y, Z, mm/min (finite, else the cycle
+    /// faults): the direction of direction-dependent tables and the value of
+    /// velocity inputs.
+    pub v_mm_min: [T; AXES],
+    /// Temperatures, °C, in the order of the plan's temperature inputs; a
+    /// reading that is NaN or outside its input's range is not used (the
+    /// last valid one holds, [`Status::INPUT_HELD`]).
+    pub temp_c: [T; MAX_TEMPERATURES],
+    /// Time since power-on, s; a NaN, infinite or negative value is not used
+    /// (the last valid one holds, 0 before the first, [`Status::INPUT_HELD`]
+    /// when the plan has time tables).
+    pub t_on_s: T,
+}
+
+impl<T: Real> Inputs<T> {
+    /// Positions and velocities, with no temperature or time reading.
+    pub fn new(q_mm: [T; AXES], v_mm_min: [T; AXES]) -> Self {
+        Inputs {
+            q_mm,
+            v_mm_min,
+            temp_c: [T::NAN; MAX_TEMPERATURES],
+            t_on_s: T::NAN,
+        }
+    }
+
+    /// The same with the temperature readings `temp_c` (°C).
+    pub fn with_temperatures(mut self, temp_c: [T; MAX_TEMPERATURES]) -> Self {
+        self.temp_c = temp_c;
+        self
+    }
+
+    /// The same with the time since power-on `t_on_s` (s).
+    pub fn with_time_on(mut self, t_on_s: T) -> Self {
+        self.t_on_s = t_on_s;
+        self
+    }
+}
 
 /// What the engine needs from a plan: its shape, its limits, and the raw
 /// (unsupervised) offsets for master positions. Implemented by the generic,
@@ -28,6 +78,26 @@ pub trait Offsets<T: Real> {
         reverse: [bool; AXES],
         scratch: &mut [T; MAX_TABLES],
     ) -> ([T; MAX_SLAVES], bool);
+    /// The temperature inputs of the plan (format 2; none by default).
+    fn temperatures(&self) -> &[TemperatureDef<T>] {
+        &[]
+    }
+    /// Whether the plan reads the time since power-on (format 2; no by default).
+    fn uses_time(&self) -> bool {
+        false
+    }
+    /// Raw offsets (µm) at the machine state `x`: finite positions and
+    /// velocities, the held valid temperatures and time. By default (a
+    /// format-1 plan) the positions only.
+    #[inline]
+    fn raw_offsets_at(
+        &self,
+        x: &Inputs<T>,
+        reverse: [bool; AXES],
+        scratch: &mut [T; MAX_TABLES],
+    ) -> ([T; MAX_SLAVES], bool) {
+        self.raw_offsets(x.q_mm, reverse, scratch)
+    }
 }
 
 impl<T: Real> Offsets<T> for PlanView<'_, T> {
@@ -43,8 +113,93 @@ impl<T: Real> Offsets<T> for PlanView<'_, T> {
     fn direction_dependent(&self) -> bool {
         self.direction_dependent
     }
+    /// Positions only: at rest, at the temperature inputs' initial values
+    /// and at power-on (the reference's `PlanInputs::at`).
     #[inline]
     fn raw_offsets(
+        &self,
+        q_mm: [T; AXES],
+        reverse: [bool; AXES],
+        scratch: &mut [T; MAX_TABLES],
+    ) -> ([T; MAX_SLAVES], bool) {
+        if !self.has_input_terms() {
+            return self.position_offsets(q_mm, reverse, scratch);
+        }
+        let mut x = Inputs::new(q_mm, [T::ZERO; AXES]).with_time_on(T::ZERO);
+        for (t, d) in x.temp_c.iter_mut().zip(self.ext.temperatures) {
+            *t = d.initial_c;
+        }
+        self.raw_offsets_at(&x, reverse, scratch)
+    }
+    fn temperatures(&self) -> &[TemperatureDef<T>] {
+        self.ext.temperatures
+    }
+    fn uses_time(&self) -> bool {
+        !self.ext.time_tables.is_empty()
+    }
+    #[inline]
+    fn raw_offsets_at(
+        &self,
+        x: &Inputs<T>,
+        reverse: [bool; AXES],
+        scratch: &mut [T; MAX_TABLES],
+    ) -> ([T; MAX_SLAVES], bool) {
+        let (mut raw, mut out) = self.position_offsets(x.q_mm, reverse, scratch);
+        if !self.has_input_terms() {
+            return (raw, out);
+        }
+        let (ext, ext_out) = self.ext_values(x.q_mm, x.t_on_s);
+        out |= ext_out;
+        let [vx, vy, vz] = x.v_mm_min;
+        let mut xs = [T::ONE; INPUT_VALUES];
+        for (d, s) in xs
+            .iter_mut()
+            .skip(1)
+            .zip([vx, vy, vz].iter().chain(x.temp_c.iter()))
+        {
+            *d = *s;
+        }
+        let mut lo = 0u8;
+        for (r, &hi) in raw
+            .iter_mut()
+            .zip(self.input_ends.iter())
+            .take(self.def.slaves.len())
+        {
+            let mut acc = *r;
+            let terms = self
+                .input_terms
+                .get(lo as usize..hi as usize)
+                .unwrap_or(&[]);
+            for t in terms {
+                let slot = t.slot as usize;
+                let v = match slot.checked_sub(MAX_TABLES) {
+                    None => scratch.get(slot),
+                    Some(e) => ext.get(e),
+                }
+                .copied()
+                .unwrap_or(T::ZERO);
+                let lever = x.q_mm.get(t.axis as usize).copied().unwrap_or(T::ZERO);
+                let xi = xs.get(t.input as usize).copied().unwrap_or(T::ZERO) - t.r;
+                acc = acc + v * (t.a + t.b * lever) * xi;
+            }
+            *r = acc;
+            lo = hi;
+        }
+        (raw, out)
+    }
+}
+
+impl<T: Real> PlanView<'_, T> {
+    /// Whether any term has an input or a format-2 source.
+    #[inline(always)]
+    fn has_input_terms(&self) -> bool {
+        self.input_ends.iter().any(|&e| e != 0)
+    }
+
+    /// The folded constants and the position-table terms without an input
+    /// (the whole of a format-1 plan).
+    #[inline]
+    fn position_offsets(
         &self,
         q_mm: [T; AXES],
         reverse: [bool; AXES],
@@ -122,6 +277,10 @@ impl Status {
     pub const STANDBY: u16 = 1 << 5;
     /// A fault happened since the last [`Engine::acknowledge`].
     pub const FAULT_LATCHED: u16 = 1 << 6;
+    /// A temperature reading of the plan was NaN or outside its range, or
+    /// the time since power-on of a plan with time tables was NaN,
+    /// infinite or negative: the last valid value was used this cycle.
+    pub const INPUT_HELD: u16 = 1 << 7;
     /// Bit of the reverse-direction flag of master axis `k` (X = 8, Y = 9, Z = 10).
     pub const fn reverse(k: usize) -> u16 {
         1 << (8 + k)
@@ -179,13 +338,17 @@ pub struct Engine<T, P> {
     reverse: [bool; AXES],
     latched: Option<RuntimeError>,
     values: [T; MAX_TABLES],
+    /// The last valid temperature of each input, °C.
+    temp_c: [T; MAX_TEMPERATURES],
+    /// The last valid time since power-on, s.
+    t_on_s: T,
 }
 
 impl<T: Real, P: Offsets<T>> Engine<T, P> {
     /// An engine running `plan`. Offsets start at 0 and ramp in at the slew
     /// limit, so switching compensation on is bumpless too.
     pub fn new(plan: P) -> Self {
-        Engine {
+        let mut e = Engine {
             active: plan,
             standby: None,
             swap_requested: false,
@@ -193,7 +356,26 @@ impl<T: Real, P: Offsets<T>> Engine<T, P> {
             reverse: [false; AXES],
             latched: None,
             values: [T::ZERO; MAX_TABLES],
+            temp_c: [T::NAN; MAX_TEMPERATURES],
+            t_on_s: T::ZERO,
+        };
+        e.settle_temperatures();
+        e
+    }
+
+    /// Every held temperature that the active plan's range does not admit
+    /// (at the start: all) set to its input's initial value.
+    fn settle_temperatures(&mut self) {
+        for (held, d) in self.temp_c.iter_mut().zip(self.active.temperatures()) {
+            if !(*held >= d.min_c && *held <= d.max_c) {
+                *held = d.initial_c;
+            }
         }
+    }
+
+    /// The temperatures (°C) and the time since power-on (s) the last cycle used.
+    pub fn held_inputs(&self) -> ([T; MAX_TEMPERATURES], T) {
+        (self.temp_c, self.t_on_s)
     }
 
     /// The active plan.
@@ -247,13 +429,22 @@ impl<T: Real, P: Offsets<T>> Engine<T, P> {
     }
 
     /// One control cycle: master positions `q_mm` (mm) and velocities
-    /// `v_mm_min` (mm/min, for the direction of direction-dependent tables).
+    /// `v_mm_min` (mm/min, for the direction of direction-dependent tables
+    /// and velocity inputs), without temperature or time readings
+    /// ([`Inputs::new`]; see [`Engine::cycle_with`]).
     pub fn cycle(&mut self, q_mm: [T; AXES], v_mm_min: [T; AXES]) -> Output<T> {
+        self.cycle_with(&Inputs::new(q_mm, v_mm_min))
+    }
+
+    /// One control cycle at the machine state `x`.
+    pub fn cycle_with(&mut self, x: &Inputs<T>) -> Output<T> {
+        let (q_mm, v_mm_min) = (x.q_mm, x.v_mm_min);
         let mut status = 0u16;
         if self.swap_requested {
             if let Some(p) = self.standby.take() {
                 self.active = p;
                 status |= Status::SWAPPED;
+                self.settle_temperatures();
             }
             self.swap_requested = false;
         }
@@ -286,9 +477,35 @@ impl<T: Real, P: Offsets<T>> Engine<T, P> {
                 status |= Status::reverse(k);
             }
         }
+        for ((held, &t), d) in self
+            .temp_c
+            .iter_mut()
+            .zip(x.temp_c.iter())
+            .zip(self.active.temperatures())
+        {
+            // NaN fails both comparisons.
+            if t >= d.min_c && t <= d.max_c {
+                *held = t;
+            } else {
+                status |= Status::INPUT_HELD;
+            }
+        }
+        if self.active.uses_time() {
+            if x.t_on_s.finite() && x.t_on_s >= T::ZERO {
+                self.t_on_s = x.t_on_s;
+            } else {
+                status |= Status::INPUT_HELD;
+            }
+        }
+        let state = Inputs {
+            q_mm,
+            v_mm_min,
+            temp_c: self.temp_c,
+            t_on_s: self.t_on_s,
+        };
         let (raw, out) = self
             .active
-            .raw_offsets(q_mm, self.reverse, &mut self.values);
+            .raw_offsets_at(&state, self.reverse, &mut self.values);
         if out {
             status |= Status::OUT_OF_RANGE;
         }

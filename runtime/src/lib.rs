@@ -30,9 +30,10 @@ pub mod engine;
 pub mod image;
 pub mod plan;
 
-pub use engine::{Engine, Offsets, Output, RuntimeError, Status};
+pub use engine::{Engine, Inputs, Offsets, Output, RuntimeError, Status};
 pub use plan::{
-    Grid, Interp, Limits, PlanDef, PlanError, PlanView, Seg, SlaveDef, Source, TableDef, Term,
+    Grid, Input, Interp, Limits, PeriodicDef, PlanDef, PlanError, PlanExt, PlanView, Seg,
+    SlaveDef, Source, Table2dDef, TableDef, TemperatureDef, Term, TimeTableDef,
 };
 
 /// The floating-point types the runtime computes in: `f32` and `f64`.
@@ -53,6 +54,8 @@ pub trait Real:
     const ONE: Self;
     /// 10⁻³ (µm → mm).
     const MILLI: Self;
+    /// Not a number: an input that has no reading.
+    const NAN: Self;
     /// Unit roundoff (2⁻²⁴ for f32, 2⁻⁵³ for f64).
     const EPS: f64;
     /// Conversion (rounding to nearest for f32).
@@ -84,6 +87,7 @@ impl Real for f64 {
     const ZERO: Self = 0.0;
     const ONE: Self = 1.0;
     const MILLI: Self = 1e-3;
+    const NAN: Self = f64::NAN;
     const EPS: f64 = f64::EPSILON / 2.0;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {
@@ -115,6 +119,7 @@ impl Real for f32 {
     const ZERO: Self = 0.0;
     const ONE: Self = 1.0;
     const MILLI: Self = 1e-3;
+    const NAN: Self = f32::NAN;
     const EPS: f64 = (f32::EPSILON / 2.0) as f64;
     #[inline(always)]
     fn from_f64(v: f64) -> Self {

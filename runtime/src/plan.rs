@@ -107,6 +107,140 @@ pub enum Source<T> {
     Table(u16),
     /// A constant (µm, or µrad for angle terms).
     Constant(T),
+    /// A periodic table by index into [`PlanExt::periodic`] (format 2).
+    Periodic(u16),
+    /// A two-dimensional table by index into [`PlanExt::tables_2d`] (format 2).
+    Table2d(u16),
+    /// A table over the time since power-on by index into
+    /// [`PlanExt::time_tables`] (format 2).
+    TimeTable(u16),
+}
+
+/// Most periodic tables a plan may have.
+pub const MAX_PERIODIC: usize = 8;
+/// Most two-dimensional tables a plan may have.
+pub const MAX_TABLES_2D: usize = 4;
+/// Most tables over the time since power-on a plan may have.
+pub const MAX_TIME_TABLES: usize = 4;
+/// Most temperature inputs a plan may have (one per drive).
+pub const MAX_TEMPERATURES: usize = 4;
+/// Most terms that are not folded or a plain position-table term: terms
+/// with an input, and terms of periodic, 2-D and time tables.
+pub const MAX_INPUT_TERMS: usize = 32;
+/// Largest `|q − origin| / h` (segments) of a periodic table at which the
+/// phase is still resolved; beyond it the first value holds and the
+/// out-of-range bit is set (2²², so that the f32 fraction keeps 2 bits:
+/// 2.6 km of travel for a 5 mm lead of 8 points).
+pub const PERIODIC_MAX_SEGMENTS: f64 = 4_194_304.0;
+
+/// A machine input that multiplies a term (format 2): the term is
+/// `v · (a + b·q[axis]) · x`, with `x` the input's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Input<T> {
+    /// `x = v_cmd[axis]`, the commanded velocity of master axis `axis`
+    /// (0, 1, 2) in mm/min. (A servo lag of `k` µm per m/min has
+    /// `a = k·10⁻³` for it.)
+    Velocity(u8),
+    /// `x = T[sensor] − reference_c` (K), the temperature of input `sensor`
+    /// (index into [`PlanExt::temperatures`]) above the reference, °C.
+    Temperature {
+        /// Index of the temperature input.
+        sensor: u8,
+        /// Temperature at which the term is 0, °C.
+        reference_c: T,
+    },
+}
+
+/// A periodic table along one master axis (format 2): the value at `q` is
+/// the table's at the phase `w = (q − origin_mm)·inv_h` taken modulo `len`,
+/// in segments of `h_mm`. [`PlanDef::values`] holds from `values` on the
+/// `len + 1` values (the last equal to the first: one period closed), then
+/// for a cubic table the `len + 1` slopes (µm/mm, the last equal to the first).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodicDef<T> {
+    /// Master axis index (0, 1, 2).
+    pub master: u8,
+    /// Linear or cubic (Hermite).
+    pub interp: Interp,
+    /// Position of the first value, mm.
+    pub origin_mm: T,
+    /// Points per mm: `len / lead` (1/mm, > 0).
+    pub inv_h: T,
+    /// Distance between the points, `lead / len`, mm (> 0).
+    pub h_mm: T,
+    /// Points per period (≥ 2).
+    pub len: u32,
+    /// Index of the first value in [`PlanDef::values`].
+    pub values: u32,
+}
+
+/// A table over two master axes on an equidistant grid, bilinear and held
+/// at its edges (format 2). Node `(i, j)` is at `grids[0]` point `i` along
+/// `masters[0]` and `grids[1]` point `j` along `masters[1]`; its value is
+/// [`PlanDef::values`]`[values + i + j·grids[0].len]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Table2dDef<T> {
+    /// The two master axes (different, each 0, 1 or 2).
+    pub masters: [u8; 2],
+    /// The grids along them (equidistant, ≥ 2 points each).
+    pub grids: [Grid<T>; 2],
+    /// Index of the first value in [`PlanDef::values`].
+    pub values: u32,
+}
+
+/// A table over the time since power-on (s) on an equidistant grid,
+/// linear, held at its first value before and its last after (format 2).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TimeTableDef<T> {
+    /// The grid over time: `start_mm` is the first time, s; `spacing_mm`
+    /// the time step, s; `inv_spacing` its inverse, 1/s (equidistant).
+    pub grid: Grid<T>,
+    /// Index of the first of `grid.len` values in [`PlanDef::values`].
+    pub values: u32,
+}
+
+/// A temperature input (format 2): a reading outside `[min_c, max_c]` or
+/// NaN is not used; the last valid one holds (status bit
+/// [`crate::Status::INPUT_HELD`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TemperatureDef<T> {
+    /// Lowest valid reading, °C.
+    pub min_c: T,
+    /// Highest valid reading, °C (> `min_c`).
+    pub max_c: T,
+    /// The value used until the first valid reading, °C (in the range).
+    pub initial_c: T,
+}
+
+/// The format-2 parts of a plan: periodic, 2-D and time tables, the
+/// temperature inputs and the terms' inputs. All empty for a format-1 plan
+/// ([`PlanExt::none`]); the table values are in [`PlanDef::values`].
+#[derive(Debug, Clone, Copy)]
+pub struct PlanExt<'a, T> {
+    /// Periodic tables.
+    pub periodic: &'a [PeriodicDef<T>],
+    /// Two-dimensional tables.
+    pub tables_2d: &'a [Table2dDef<T>],
+    /// Tables over the time since power-on.
+    pub time_tables: &'a [TimeTableDef<T>],
+    /// Temperature inputs.
+    pub temperatures: &'a [TemperatureDef<T>],
+    /// The input of each term of [`PlanDef::terms`] (same length), or empty
+    /// when no term has one.
+    pub inputs: &'a [Option<Input<T>>],
+}
+
+impl<T> PlanExt<'_, T> {
+    /// No format-2 parts.
+    pub const fn none() -> Self {
+        PlanExt {
+            periodic: &[],
+            tables_2d: &[],
+            time_tables: &[],
+            temperatures: &[],
+            inputs: &[],
+        }
+    }
 }
 
 /// One additive part of an offset: `v · (a + b · q[axis])` µm.
@@ -196,6 +330,24 @@ pub enum PlanError {
     Limits,
     /// A constant lever (`NO_AXIS`) with a non-zero `b`.
     Lever,
+    /// More periodic, 2-D or time tables, temperature inputs or terms with
+    /// an input than the `MAX_*` constants allow.
+    TooManyExt,
+    /// A periodic table with fewer than 2 points, a bad spacing or origin,
+    /// an interpolation other than linear or cubic, values past the value
+    /// array, or a last value (or slope) that is not the first.
+    Periodic,
+    /// A 2-D table with equal or invalid axes, a grid of fewer than 2
+    /// points or a bad spacing, or values past the value array.
+    Table2d,
+    /// A time table with a bad grid or values past the value array.
+    TimeTable,
+    /// A temperature input whose range is not finite and ascending or whose
+    /// initial value lies outside it.
+    Temperature,
+    /// The term inputs are not one per term, or an input names an axis or
+    /// a temperature that does not exist, or has a non-finite reference.
+    Input,
 }
 
 impl core::fmt::Display for PlanError {
@@ -214,6 +366,26 @@ impl core::fmt::Display for PlanError {
             PlanError::NonFinite => "a value, constant or factor is NaN or infinite",
             PlanError::Limits => "a supervision limit is not positive and finite",
             PlanError::Lever => "a constant lever has a non-zero position factor",
+            PlanError::TooManyExt => {
+                "more periodic, 2-D or time tables, temperature inputs or terms with an input \
+                 than the runtime holds"
+            }
+            PlanError::Periodic => {
+                "a periodic table has fewer than 2 points, a bad spacing or origin, an \
+                 interpolation other than linear or cubic, values past the array, or does not close"
+            }
+            PlanError::Table2d => {
+                "a 2-D table has equal or invalid axes, a bad grid, or values past the array"
+            }
+            PlanError::TimeTable => "a time table has a bad grid or values past the array",
+            PlanError::Temperature => {
+                "a temperature input has a range that is not finite and ascending, or an \
+                 initial value outside it"
+            }
+            PlanError::Input => {
+                "the term inputs are not one per term, or an input names a missing axis or \
+                 temperature, or has a non-finite reference"
+            }
         })
     }
 }
@@ -243,12 +415,57 @@ pub(crate) struct TableTerm<T> {
     pub(crate) b: T,
 }
 
+/// Slot of the first periodic table's value in a cycle's sources: the
+/// position tables take slots `0 … MAX_TABLES − 1`, then come the periodic,
+/// the 2-D and the time tables, and a constant 1.
+pub const SLOT_PERIODIC: usize = MAX_TABLES;
+/// Slot of the first 2-D table's value.
+pub const SLOT_2D: usize = SLOT_PERIODIC + MAX_PERIODIC;
+/// Slot of the first time table's value.
+pub const SLOT_TIME: usize = SLOT_2D + MAX_TABLES_2D;
+/// Slot of the constant 1 (the source of a constant term with an input,
+/// whose constant is folded into `a` and `b`).
+pub const SLOT_ONE: usize = SLOT_TIME + MAX_TIME_TABLES;
+/// Number of slots past the position tables (periodic, 2-D, time, 1).
+pub const EXT_SLOTS: usize = SLOT_ONE + 1 - MAX_TABLES;
+/// `InputTerm::input` of a term without an input (`x = 1`).
+pub const INPUT_ONE: u8 = 0;
+/// `InputTerm::input` of the velocity of axis 0 (axis `k` is `1 + k`).
+pub const INPUT_VELOCITY: u8 = 1;
+/// `InputTerm::input` of temperature input 0 (input `k` is `4 + k`).
+pub const INPUT_TEMPERATURE: u8 = 4;
+/// Number of input values of a cycle: 1, three velocities, the temperatures.
+pub const INPUT_VALUES: usize = 4 + MAX_TEMPERATURES;
+
+/// A term resolved at load that is not folded and not a plain position-table
+/// term: `src[slot] · (a + b·q[axis]) · (x[input] − r)` µm, with `src` the
+/// cycle's table values (see [`SLOT_PERIODIC`]) and `x = [1, v_x, v_y, v_z,
+/// T_0 … T_3]` (mm/min, °C). Without an input `x[input] − r = 1 − 0`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputTerm<T> {
+    /// Slot of the value (a position table, periodic, 2-D, time table, or
+    /// [`SLOT_ONE`]).
+    pub slot: u8,
+    /// Lever axis (a valid index; `b = 0` for a constant lever).
+    pub axis: u8,
+    /// Constant factor (a constant source's value folded in).
+    pub a: T,
+    /// Factor of the lever axis position, 1/mm (likewise).
+    pub b: T,
+    /// Index into the input values ([`INPUT_ONE`], [`INPUT_VELOCITY`] + axis,
+    /// [`INPUT_TEMPERATURE`] + sensor).
+    pub input: u8,
+    /// Subtracted from the input: the temperature reference, °C (0 otherwise).
+    pub r: T,
+}
+
 /// A validated plan, compiled for the cycle: constant terms folded into
 /// per-slave linear forms `c0 + Σ c[k]·q[k]`, tables resolved to slices,
 /// table terms gathered per slave.
 #[derive(Debug, Clone, Copy)]
 pub struct PlanView<'a, T> {
     pub(crate) def: PlanDef<'a, T>,
+    pub(crate) ext: PlanExt<'a, T>,
     /// Positions of the non-equidistant grids (empty for equidistant ones).
     pub(crate) grid_positions: [&'a [T]; AXES],
     /// Folded constant terms per slave: `[c0, cx, cy, cz]`.
@@ -261,6 +478,16 @@ pub struct PlanView<'a, T> {
     /// Whether any table has a reverse-direction copy (fixed by the plan, so
     /// decided once here and not every cycle).
     pub(crate) direction_dependent: bool,
+    /// The values (then slopes) of each periodic table, `len + 1` each.
+    pub(crate) periodic_vals: [&'a [T]; MAX_PERIODIC],
+    /// The values of each 2-D table.
+    pub(crate) t2d_vals: [&'a [T]; MAX_TABLES_2D],
+    /// The values of each time table.
+    pub(crate) time_vals: [&'a [T]; MAX_TIME_TABLES],
+    /// The terms with an input or a format-2 source, per slave in order.
+    pub(crate) input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
+    /// End of each slave's run of `input_terms`.
+    pub(crate) input_ends: [u8; MAX_SLAVES],
 }
 
 /// The terms of all slaves resolved at load.
@@ -268,24 +495,119 @@ struct ResolvedTerms<T> {
     folded: [[T; 4]; MAX_SLAVES],
     table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
     slave_ends: [u8; MAX_SLAVES],
+    input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
+    input_ends: [u8; MAX_SLAVES],
 }
 
 impl<'a, T: Real> PlanView<'a, T> {
-    /// Validate `def`. After this, no index in the plan can be out of range.
+    /// Validate a format-1 plan `def` (no format-2 parts). After this, no
+    /// index in the plan can be out of range.
     pub fn new(def: PlanDef<'a, T>) -> Result<Self, PlanError> {
+        Self::with_ext(def, PlanExt::none())
+    }
+
+    /// Validate `def` with its format-2 parts `ext`.
+    pub fn with_ext(def: PlanDef<'a, T>, ext: PlanExt<'a, T>) -> Result<Self, PlanError> {
         check_counts_and_limits(&def)?;
         let grid_positions = resolve_grids(&def)?;
         let tables = resolve_tables(&def)?;
-        let terms = resolve_terms(&def)?;
+        let (periodic_vals, t2d_vals, time_vals) = resolve_ext(&def, &ext)?;
+        let terms = resolve_terms(&def, &ext)?;
         Ok(PlanView {
             def,
+            ext,
             grid_positions,
             folded: terms.folded,
             tables,
             table_terms: terms.table_terms,
             slave_ends: terms.slave_ends,
             direction_dependent: def.tables.iter().any(|t| t.reverse_values().is_some()),
+            periodic_vals,
+            t2d_vals,
+            time_vals,
+            input_terms: terms.input_terms,
+            input_ends: terms.input_ends,
         })
+    }
+
+    /// The format-2 parts of the plan.
+    pub fn ext(&self) -> &PlanExt<'a, T> {
+        &self.ext
+    }
+
+    /// The resolved terms of slave `s` with an input or a format-2 source,
+    /// in term order (empty if `s` does not exist).
+    pub fn input_terms(&self, s: usize) -> &[InputTerm<T>] {
+        if s >= self.def.slaves.len() {
+            return &[];
+        }
+        let lo = match s.checked_sub(1) {
+            Some(p) => self.input_ends.get(p).copied().unwrap_or(0),
+            None => 0,
+        };
+        let hi = self.input_ends.get(s).copied().unwrap_or(0);
+        self.input_terms
+            .get(lo as usize..hi as usize)
+            .unwrap_or(&[])
+    }
+
+    /// The values (then slopes) of periodic table `k`, `len + 1` each.
+    pub fn periodic_values(&self, k: usize) -> &'a [T] {
+        self.periodic_vals.get(k).copied().unwrap_or(&[])
+    }
+
+    /// The values of 2-D table `k`.
+    pub fn table_2d_values(&self, k: usize) -> &'a [T] {
+        self.t2d_vals.get(k).copied().unwrap_or(&[])
+    }
+
+    /// The values of time table `k`.
+    pub fn time_table_values(&self, k: usize) -> &'a [T] {
+        self.time_vals.get(k).copied().unwrap_or(&[])
+    }
+
+    /// The values of every slot past the position tables (periodic, 2-D,
+    /// time tables, then 1; see [`SLOT_PERIODIC`]) at master positions `q`
+    /// and time since power-on `t_on_s`, and whether a master is outside a
+    /// 2-D table or a periodic table's resolved range.
+    #[inline]
+    pub fn ext_values(&self, q: [T; AXES], t_on_s: T) -> ([T; EXT_SLOTS], bool) {
+        let mut src = [T::ZERO; EXT_SLOTS];
+        let mut out = false;
+        let at = |k: u8| q.get(k as usize).copied().unwrap_or(T::ZERO);
+        let (p_slots, rest) = src.split_at_mut(MAX_PERIODIC);
+        for ((slot, p), vals) in p_slots
+            .iter_mut()
+            .zip(self.ext.periodic)
+            .zip(self.periodic_vals)
+        {
+            let (v, o) = periodic_value(p, vals, at(p.master));
+            *slot = v;
+            out |= o;
+        }
+        let (t2_slots, rest) = rest.split_at_mut(MAX_TABLES_2D);
+        for ((slot, t), vals) in t2_slots
+            .iter_mut()
+            .zip(self.ext.tables_2d)
+            .zip(self.t2d_vals)
+        {
+            let [a, b] = t.masters;
+            let (v, o) = bilinear(t, vals, at(a), at(b));
+            *slot = v;
+            out |= o;
+        }
+        let (time_slots, one) = rest.split_at_mut(MAX_TIME_TABLES);
+        for ((slot, t), vals) in time_slots
+            .iter_mut()
+            .zip(self.ext.time_tables)
+            .zip(self.time_vals)
+        {
+            *slot = time_value(t, vals, t_on_s);
+        }
+        if let Some(o) = one.first_mut() {
+            *o = T::ONE;
+        }
+        (src, out)
     }
 
     /// The folded constant terms of slave `s`: `[c0, cx, cy, cz]` with the
@@ -441,9 +763,120 @@ fn resolve_tables<'a, T: Real>(
     Ok(tables)
 }
 
-/// Every slave's terms: constants folded into `c0 + Σ c[k]·q[k]`, table
-/// terms gathered with a valid lever axis.
-fn resolve_terms<T: Real>(def: &PlanDef<'_, T>) -> Result<ResolvedTerms<T>, PlanError> {
+/// Each periodic, 2-D and time table checked and resolved to its value
+/// slice; the temperature inputs checked.
+#[allow(clippy::type_complexity)]
+fn resolve_ext<'a, T: Real>(
+    def: &PlanDef<'a, T>,
+    ext: &PlanExt<'a, T>,
+) -> Result<
+    (
+        [&'a [T]; MAX_PERIODIC],
+        [&'a [T]; MAX_TABLES_2D],
+        [&'a [T]; MAX_TIME_TABLES],
+    ),
+    PlanError,
+> {
+    if ext.periodic.len() > MAX_PERIODIC
+        || ext.tables_2d.len() > MAX_TABLES_2D
+        || ext.time_tables.len() > MAX_TIME_TABLES
+        || ext.temperatures.len() > MAX_TEMPERATURES
+    {
+        return Err(PlanError::TooManyExt);
+    }
+    let slice = |start: u32, len: usize| {
+        let start = start as usize;
+        def.values.get(start..start.checked_add(len)?)
+    };
+    let mut periodic: [&'a [T]; MAX_PERIODIC] = [&[]; MAX_PERIODIC];
+    for (slot, p) in periodic.iter_mut().zip(ext.periodic) {
+        let n = p.len as usize;
+        let arrays = match p.interp {
+            Interp::Linear => 1,
+            Interp::Cubic => 2,
+            Interp::Quintic => return Err(PlanError::Periodic),
+        };
+        if (p.master as usize) >= AXES
+            || n < 2
+            || !p.origin_mm.finite()
+            || !positive(p.inv_h)
+            || !positive(p.h_mm)
+        {
+            return Err(PlanError::Periodic);
+        }
+        let vals = slice(p.values, (n + 1) * arrays).ok_or(PlanError::Periodic)?;
+        // One period closed: the point after the last is the first.
+        for k in 0..arrays {
+            let first = vals.get(k * (n + 1));
+            let last = vals.get(k * (n + 1) + n);
+            if first.is_none() || first != last {
+                return Err(PlanError::Periodic);
+            }
+        }
+        *slot = vals;
+    }
+    let grid_ok = |g: &Grid<T>| {
+        g.len >= 2
+            && g.explicit_positions().is_none()
+            && g.start_mm.finite()
+            && positive(g.inv_spacing)
+            && positive(g.spacing_mm)
+    };
+    let mut t2d: [&'a [T]; MAX_TABLES_2D] = [&[]; MAX_TABLES_2D];
+    for (slot, t) in t2d.iter_mut().zip(ext.tables_2d) {
+        let [a, b] = t.masters;
+        if a == b || a as usize >= AXES || b as usize >= AXES || !t.grids.iter().all(grid_ok) {
+            return Err(PlanError::Table2d);
+        }
+        let [g0, g1] = t.grids;
+        let n = (g0.len as usize)
+            .checked_mul(g1.len as usize)
+            .ok_or(PlanError::Table2d)?;
+        *slot = slice(t.values, n).ok_or(PlanError::Table2d)?;
+    }
+    let mut time: [&'a [T]; MAX_TIME_TABLES] = [&[]; MAX_TIME_TABLES];
+    for (slot, t) in time.iter_mut().zip(ext.time_tables) {
+        if !grid_ok(&t.grid) {
+            return Err(PlanError::TimeTable);
+        }
+        *slot = slice(t.values, t.grid.len as usize).ok_or(PlanError::TimeTable)?;
+    }
+    for t in ext.temperatures {
+        let ok = t.min_c.finite()
+            && t.max_c.finite()
+            && t.min_c < t.max_c
+            && t.initial_c >= t.min_c
+            && t.initial_c <= t.max_c;
+        if !ok {
+            return Err(PlanError::Temperature);
+        }
+    }
+    if !ext.inputs.is_empty() && ext.inputs.len() != def.terms.len() {
+        return Err(PlanError::Input);
+    }
+    for i in ext.inputs.iter().flatten() {
+        let ok = match *i {
+            Input::Velocity(k) => (k as usize) < AXES,
+            Input::Temperature {
+                sensor,
+                reference_c,
+            } => (sensor as usize) < ext.temperatures.len() && reference_c.finite(),
+        };
+        if !ok {
+            return Err(PlanError::Input);
+        }
+    }
+    Ok((periodic, t2d, time))
+}
+
+/// Every slave's terms: constants without an input folded into `c0 + Σ
+/// c[k]·q[k]`, position-table terms without an input gathered with a valid
+/// lever axis, and the rest (an input, or a format-2 source) as
+/// [`InputTerm`]s.
+fn resolve_terms<T: Real>(
+    def: &PlanDef<'_, T>,
+    ext: &PlanExt<'_, T>,
+) -> Result<ResolvedTerms<T>, PlanError> {
     let mut r = ResolvedTerms {
         folded: [[T::ZERO; 4]; MAX_SLAVES],
         table_terms: [TableTerm {
@@ -453,13 +886,24 @@ fn resolve_terms<T: Real>(def: &PlanDef<'_, T>) -> Result<ResolvedTerms<T>, Plan
             b: T::ZERO,
         }; MAX_TABLE_TERMS],
         slave_ends: [0u8; MAX_SLAVES],
+        input_terms: [InputTerm {
+            slot: SLOT_ONE as u8,
+            axis: 0,
+            a: T::ZERO,
+            b: T::ZERO,
+            input: INPUT_ONE,
+            r: T::ZERO,
+        }; MAX_INPUT_TERMS],
+        input_ends: [0u8; MAX_SLAVES],
     };
     let mut n_table_terms = 0usize;
-    for ((s, fold), end) in def
+    let mut n_input_terms = 0usize;
+    for (((s, fold), end), input_end) in def
         .slaves
         .iter()
         .zip(r.folded.iter_mut())
         .zip(r.slave_ends.iter_mut())
+        .zip(r.input_ends.iter_mut())
     {
         if s.master as usize >= AXES {
             return Err(PlanError::AxisIndex);
@@ -469,39 +913,74 @@ fn resolve_terms<T: Real>(def: &PlanDef<'_, T>) -> Result<ResolvedTerms<T>, Plan
             .terms
             .get(first..first + s.terms as usize)
             .ok_or(PlanError::TermRange)?;
-        for term in terms {
-            check_term(term, def.tables.len())?;
-            match term.source {
-                Source::Table(i) => {
+        for (k, term) in terms.iter().enumerate() {
+            check_term(term, def.tables.len(), ext)?;
+            let input = ext.inputs.get(first + k).copied().flatten();
+            let axis = term.lever_axis().unwrap_or(0) as u8;
+            let (slot, a, b) = match (term.source, input) {
+                (Source::Table(i), None) => {
                     let slot = r
                         .table_terms
                         .get_mut(n_table_terms)
                         .ok_or(PlanError::TooManyTerms)?;
                     *slot = TableTerm {
                         table: i as u8,
-                        axis: term.lever_axis().unwrap_or(0) as u8,
+                        axis,
                         a: term.a,
                         b: term.b,
                     };
                     n_table_terms += 1;
+                    continue;
                 }
-                Source::Constant(v) => {
+                (Source::Constant(v), None) => {
                     if let Some(c0) = fold.get_mut(0) {
                         *c0 = *c0 + v * term.a;
                     }
                     if let Some(ck) = fold.get_mut(term.axis as usize + 1) {
                         *ck = *ck + v * term.b;
                     }
+                    continue;
                 }
-            }
+                (Source::Table(i), Some(_)) => (i as usize, term.a, term.b),
+                (Source::Constant(v), Some(_)) => (SLOT_ONE, v * term.a, v * term.b),
+                (Source::Periodic(i), _) => (SLOT_PERIODIC + i as usize, term.a, term.b),
+                (Source::Table2d(i), _) => (SLOT_2D + i as usize, term.a, term.b),
+                (Source::TimeTable(i), _) => (SLOT_TIME + i as usize, term.a, term.b),
+            };
+            let (input, r0) = match input {
+                None => (INPUT_ONE, T::ZERO),
+                Some(Input::Velocity(k)) => (INPUT_VELOCITY + k, T::ZERO),
+                Some(Input::Temperature {
+                    sensor,
+                    reference_c,
+                }) => (INPUT_TEMPERATURE + sensor, reference_c),
+            };
+            let slot_ref = r
+                .input_terms
+                .get_mut(n_input_terms)
+                .ok_or(PlanError::TooManyExt)?;
+            *slot_ref = InputTerm {
+                slot: slot as u8,
+                axis,
+                a,
+                b,
+                input,
+                r: r0,
+            };
+            n_input_terms += 1;
         }
         *end = n_table_terms as u8;
+        *input_end = n_input_terms as u8;
     }
     Ok(r)
 }
 
 /// One term: finite factors, a valid lever, an existing table or a finite constant.
-fn check_term<T: Real>(term: &Term<T>, n_tables: usize) -> Result<(), PlanError> {
+fn check_term<T: Real>(
+    term: &Term<T>,
+    n_tables: usize,
+    ext: &PlanExt<'_, T>,
+) -> Result<(), PlanError> {
     if !term.a.finite() || !term.b.finite() {
         return Err(PlanError::NonFinite);
     }
@@ -513,6 +992,11 @@ fn check_term<T: Real>(term: &Term<T>, n_tables: usize) -> Result<(), PlanError>
     match term.source {
         Source::Table(i) if i as usize >= n_tables => Err(PlanError::TableIndex),
         Source::Constant(v) if !v.finite() => Err(PlanError::NonFinite),
+        Source::Periodic(i) if i as usize >= ext.periodic.len() => Err(PlanError::TableIndex),
+        Source::Table2d(i) if i as usize >= ext.tables_2d.len() => Err(PlanError::TableIndex),
+        Source::TimeTable(i) if i as usize >= ext.time_tables.len() => {
+            Err(PlanError::TableIndex)
+        }
         _ => Ok(()),
     }
 }
@@ -662,4 +1146,69 @@ pub fn evaluate<T: Real>(vals: &[T], len: usize, interp: Interp, s: &Seg<T>) -> 
         }
         _ => vals.first().copied().unwrap_or(T::ZERO),
     }
+}
+
+/// The value of periodic table `p` (values and slopes `vals`, `len + 1`
+/// each) at master position `q`, and whether `q` is beyond
+/// [`PERIODIC_MAX_SEGMENTS`] segments from the origin (then the first value
+/// holds). The phase `w = (q − origin)·inv_h` is split into a whole number
+/// of segments `m` and a fraction `f ∈ [0, 1)`; the segment is `m mod len`.
+/// For `w < 0` the segment counts back from the end of the period.
+#[inline(always)]
+pub fn periodic_value<T: Real>(p: &PeriodicDef<T>, vals: &[T], q: T) -> (T, bool) {
+    let n = p.len as usize;
+    let w = (q - p.origin_mm) * p.inv_h;
+    let first = vals.first().copied().unwrap_or(T::ZERO);
+    // NaN fails the comparison too.
+    if !(w.abs() < T::from_f64(PERIODIC_MAX_SEGMENTS)) {
+        return (first, true);
+    }
+    let (i, f) = if w >= T::ZERO {
+        let m = w.trunc_index();
+        (m.checked_rem(n).unwrap_or(0), w - T::from_index(m))
+    } else {
+        let m = (-w).trunc_index();
+        let back = -w - T::from_index(m);
+        let r = m.checked_rem(n).unwrap_or(0);
+        if back == T::ZERO {
+            // Exactly on a point: w = −m, the point (len − m mod len) mod len.
+            (n.saturating_sub(r).checked_rem(n).unwrap_or(0), T::ZERO)
+        } else {
+            (n.saturating_sub(r + 1), T::ONE - back)
+        }
+    };
+    let s = Seg {
+        i,
+        f,
+        h: p.h_mm,
+        out: false,
+    };
+    (evaluate(vals, n + 1, p.interp, &s), false)
+}
+
+/// The bilinear value of 2-D table `t` (values `vals`) at `(a, b)` along its
+/// masters, held at its edges, and whether a position is outside the grid.
+/// The same operations as the plan's reference `Table2d::interpolate`:
+/// `lo = v(i,j) + s·(v(i+1,j) − v(i,j))`, `hi` the same on row `j + 1`,
+/// `lo + t·(hi − lo)`.
+#[inline(always)]
+pub fn bilinear<T: Real>(t: &Table2dDef<T>, vals: &[T], a: T, b: T) -> (T, bool) {
+    let [g0, g1] = &t.grids;
+    let sa = segment(g0, &[], a);
+    let sb = segment(g1, &[], b);
+    let n0 = g0.len as usize;
+    let v = |i: usize, j: usize| vals.get(i + j * n0).copied().unwrap_or(T::ZERO);
+    let (i, j) = (sa.i, sb.i);
+    let (v00, v10, v01, v11) = (v(i, j), v(i + 1, j), v(i, j + 1), v(i + 1, j + 1));
+    let lo = v00 + sa.f * (v10 - v00);
+    let hi = v01 + sa.f * (v11 - v01);
+    (lo + sb.f * (hi - lo), sa.out | sb.out)
+}
+
+/// The value of time table `t` (values `vals`) at `t_on_s`, linear, held
+/// at its ends (past the end is the normal warmed-up state, not flagged).
+#[inline(always)]
+pub fn time_value<T: Real>(t: &TimeTableDef<T>, vals: &[T], t_on_s: T) -> T {
+    let s = segment(&t.grid, &[], t_on_s);
+    evaluate(vals, t.grid.len as usize, Interp::Linear, &s)
 }
