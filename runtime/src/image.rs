@@ -469,10 +469,7 @@ impl<T: Real, const NTAB: usize, const NTERM: usize, const NVAL: usize>
         // out of order (without moving the reader) to know the length.
         let mut ext_counts = [0usize; 4];
         if v2 {
-            let mut h = Reader {
-                bytes,
-                pos: HEADER,
-            };
+            let mut h = Reader { bytes, pos: HEADER };
             for c in &mut ext_counts {
                 *c = h.u16()? as usize;
             }
@@ -661,10 +658,16 @@ impl<T: Real, const NTAB: usize, const NTERM: usize, const NVAL: usize>
             limits,
         };
         let ext = PlanExt {
-            periodic: self.periodic.get(..n_periodic).ok_or(ImageError::TooLarge)?,
+            periodic: self
+                .periodic
+                .get(..n_periodic)
+                .ok_or(ImageError::TooLarge)?,
             tables_2d: self.tables_2d.get(..n_2d).ok_or(ImageError::TooLarge)?,
             time_tables: self.time_tables.get(..n_time).ok_or(ImageError::TooLarge)?,
-            temperatures: self.temperatures.get(..n_temps).ok_or(ImageError::TooLarge)?,
+            temperatures: self
+                .temperatures
+                .get(..n_temps)
+                .ok_or(ImageError::TooLarge)?,
             inputs: if any_input {
                 self.inputs.get(..n_terms).ok_or(ImageError::TooLarge)?
             } else {

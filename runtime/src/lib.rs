@@ -32,8 +32,8 @@ pub mod plan;
 
 pub use engine::{Engine, Inputs, Offsets, Output, RuntimeError, Status};
 pub use plan::{
-    Grid, Input, Interp, Limits, PeriodicDef, PlanDef, PlanError, PlanExt, PlanView, Seg,
-    SlaveDef, Source, Table2dDef, TableDef, TemperatureDef, Term, TimeTableDef,
+    Grid, Input, Interp, Limits, PeriodicDef, PlanDef, PlanError, PlanExt, PlanView, Seg, SlaveDef,
+    Source, Table2dDef, TableDef, TemperatureDef, Term, TimeTableDef,
 };
 
 /// The floating-point types the runtime computes in: `f32` and `f64`.

@@ -994,9 +994,7 @@ fn check_term<T: Real>(
         Source::Constant(v) if !v.finite() => Err(PlanError::NonFinite),
         Source::Periodic(i) if i as usize >= ext.periodic.len() => Err(PlanError::TableIndex),
         Source::Table2d(i) if i as usize >= ext.tables_2d.len() => Err(PlanError::TableIndex),
-        Source::TimeTable(i) if i as usize >= ext.time_tables.len() => {
-            Err(PlanError::TableIndex)
-        }
+        Source::TimeTable(i) if i as usize >= ext.time_tables.len() => Err(PlanError::TableIndex),
         _ => Ok(()),
     }
 }
@@ -1160,7 +1158,8 @@ pub fn periodic_value<T: Real>(p: &PeriodicDef<T>, vals: &[T], q: T) -> (T, bool
     let w = (q - p.origin_mm) * p.inv_h;
     let first = vals.first().copied().unwrap_or(T::ZERO);
     // NaN fails the comparison too.
-    if !(w.abs() < T::from_f64(PERIODIC_MAX_SEGMENTS)) {
+    let resolved = w.abs() < T::from_f64(PERIODIC_MAX_SEGMENTS);
+    if !resolved {
         return (first, true);
     }
     let (i, f) = if w >= T::ZERO {
