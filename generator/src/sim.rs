@@ -1185,7 +1185,7 @@ pub fn positioning_runs(
     let view = rp.view()?;
     let mut d = *view.def();
     d.limits.max_step_um = 1e9;
-    let settled = rt::PlanView::new(d)
+    let settled = rt::PlanView::with_ext(d, *view.ext())
         .map_err(|e| crate::Error::Lowering(crate::core::error::LoweringError::Runtime(e)))?;
     let mut rng = Rng::new(s.seed ^ 0x1507 ^ axis as u64);
     let (component, axis_name) = [("EXX1", "x"), ("EYY", "y"), ("EZZ", "z")][axis.min(2)];

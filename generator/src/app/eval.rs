@@ -156,15 +156,17 @@ fn read_plan(path: &Path) -> Result<CompensationPlan> {
         .get("format_version")
         .and_then(serde_json::Value::as_u64)
     {
-        Some(v) if v == u64::from(PLAN_FORMAT_VERSION) => {}
+        // Format 1 (position terms only) reads as format 2 without its
+        // optional parts.
+        Some(v) if v == 1 || v == u64::from(PLAN_FORMAT_VERSION) => {}
         v => {
             return Err(Error::input(
                 path,
                 line_of("format_version"),
                 Some("format_version"),
                 format!(
-                    "{}: this gantrycomp reads plan format_version {PLAN_FORMAT_VERSION} \
-                     (regenerate the plan with it)",
+                    "{}: this gantrycomp reads plan format_version 1 and \
+                     {PLAN_FORMAT_VERSION} (regenerate the plan with it)",
                     v.map_or("missing or not a whole number".to_string(), |v| format!(
                         "format_version {v}"
                     ))

@@ -7,7 +7,7 @@ use super::templates::Templates;
 use super::{Backend, OutputFile, RenderContext};
 use crate::core::error::Result;
 use crate::core::machine::Machine;
-use crate::lower::program::{Factor, FoldPart, Program};
+use crate::lower::program::{Factor, FoldPart, InputFactor, Program, Slot};
 use crate::lower::{RuntimePlan, RuntimePlanF32, TestVectors};
 use crate::plan::CompensationPlan;
 use gantrycomp_runtime as rt;
@@ -61,6 +61,12 @@ struct RustPath {
     grids: Vec<[String; 4]>,
     limits: [String; 3],
     compiled: RustProgram,
+    /// Format-2 parts as Rust expressions.
+    periodic: Vec<String>,
+    tables_2d: Vec<String>,
+    time_tables: Vec<String>,
+    temperatures: Vec<String>,
+    inputs: Vec<String>,
 }
 
 /// The typed program as the template prints it.
@@ -71,6 +77,17 @@ struct RustProgram {
     direction_dependent: bool,
     tables: Vec<RustTable>,
     slaves: Vec<RustSlave>,
+    /// `let (name, out) = …;` lines of the format-2 table evaluations.
+    ext_evals: Vec<RustExtEval>,
+    has_input_terms: bool,
+}
+
+#[derive(Serialize)]
+struct RustExtEval {
+    name: String,
+    call: String,
+    /// Whether its out-of-range flag counts (not for time tables).
+    flags: bool,
 }
 
 #[derive(Serialize)]
@@ -97,6 +114,8 @@ struct RustSlave {
     index: usize,
     fold: String,
     terms: Vec<RustFactorTerm>,
+    /// `value * factor * input` expressions of the input terms.
+    input_terms: Vec<String>,
 }
 
 #[derive(Serialize)]
@@ -143,10 +162,67 @@ fn interp_name(i: rt::Interp) -> &'static str {
     }
 }
 
+/// A lever factor as a Rust expression.
+fn factor_expr<T: rt::Real>(f: &Factor<T>, fmt: &dyn Fn(T) -> String) -> String {
+    match *f {
+        Factor::Constant(a) => fmt(a),
+        Factor::Lever { a, b, axis } => format!("({} + {} * {})", fmt(a), fmt(b), Q_NAMES[axis]),
+    }
+}
+
+/// An equidistant grid as a Rust expression.
+fn grid_expr<T: rt::Real>(g: &rt::Grid<T>, fmt: &dyn Fn(T) -> String) -> String {
+    format!(
+        "Grid {{ start_mm: {}, inv_spacing: {}, spacing_mm: {}, len: {}, positions: {} }}",
+        fmt(g.start_mm),
+        fmt(g.inv_spacing),
+        fmt(g.spacing_mm),
+        g.len,
+        g.positions
+    )
+}
+
 /// The program of one path with its numbers as Rust literals.
 fn program<T: rt::Real>(p: &Program<T>, fmt: &dyn Fn(T) -> String) -> RustProgram {
     let strings = |v: &[T]| -> Vec<String> { v.iter().map(|&x| fmt(x)).collect() };
+    let mut ext_evals = Vec::new();
+    for e in &p.periodic {
+        ext_evals.push(RustExtEval {
+            name: format!("p{}", e.index),
+            call: format!(
+                "periodic_value(&PERIODIC[{}], &TV[{}..{}], {})",
+                e.index, e.range.start, e.range.end, Q_NAMES[e.def.master as usize]
+            ),
+            flags: true,
+        });
+    }
+    for e in &p.tables_2d {
+        ext_evals.push(RustExtEval {
+            name: format!("d{}", e.index),
+            call: format!(
+                "bilinear(&TABLES_2D[{}], &TV[{}..{}], {}, {})",
+                e.index,
+                e.range.start,
+                e.range.end,
+                Q_NAMES[e.def.masters[0] as usize],
+                Q_NAMES[e.def.masters[1] as usize]
+            ),
+            flags: true,
+        });
+    }
+    for e in &p.time_tables {
+        ext_evals.push(RustExtEval {
+            name: format!("w{}", e.index),
+            call: format!(
+                "(time_value(&TIME_TABLES[{}], &TV[{}..{}], x.t_on_s), false)",
+                e.index, e.range.start, e.range.end
+            ),
+            flags: false,
+        });
+    }
     RustProgram {
+        ext_evals,
+        has_input_terms: p.has_input_terms,
         axes: p
             .segments
             .iter()
@@ -196,12 +272,36 @@ fn program<T: rt::Real>(p: &Program<T>, fmt: &dyn Fn(T) -> String) -> RustProgra
                         .iter()
                         .map(|t| RustFactorTerm {
                             table: t.table,
-                            factor: match t.factor {
-                                Factor::Constant(a) => fmt(a),
-                                Factor::Lever { a, b, axis } => {
-                                    format!("({} + {} * {})", fmt(a), fmt(b), Q_NAMES[axis])
-                                }
-                            },
+                            factor: factor_expr(&t.factor, fmt),
+                        })
+                        .collect(),
+                    input_terms: s
+                        .input_terms
+                        .iter()
+                        .map(|t| {
+                            // The runtime's `v · factor · (x − r)`, without
+                            // its exact factors 1 (and `x − 0 = x`).
+                            let mut parts = Vec::new();
+                            match t.slot {
+                                Slot::Table(k) => parts.push(format!("t{k}")),
+                                Slot::Periodic(k) => parts.push(format!("p{k}")),
+                                Slot::Table2d(k) => parts.push(format!("d{k}")),
+                                Slot::Time(k) => parts.push(format!("w{k}")),
+                                Slot::One => {}
+                            }
+                            parts.push(factor_expr(&t.factor, fmt));
+                            match t.input {
+                                InputFactor::One => {}
+                                InputFactor::Velocity(k) => parts.push(format!("x.v_mm_min[{k}]")),
+                                InputFactor::Temperature {
+                                    sensor,
+                                    reference_c,
+                                } => parts.push(format!(
+                                    "(x.temp_c[{sensor}] - {})",
+                                    fmt(reference_c)
+                                )),
+                            }
+                            parts.join(" * ")
                         })
                         .collect(),
                 }
@@ -217,6 +317,7 @@ fn path<T: rt::Real>(
     fmt: &dyn Fn(T) -> String,
 ) -> RustPath {
     let def = view.def();
+    let ext = view.ext();
     RustPath {
         ty,
         values: def.values.iter().map(|&v| fmt(v)).collect(),
@@ -227,6 +328,9 @@ fn path<T: rt::Real>(
                 source: match t.source {
                     rt::Source::Table(i) => format!("Source::Table({i})"),
                     rt::Source::Constant(v) => format!("Source::Constant({})", fmt(v)),
+                    rt::Source::Periodic(i) => format!("Source::Periodic({i})"),
+                    rt::Source::Table2d(i) => format!("Source::Table2d({i})"),
+                    rt::Source::TimeTable(i) => format!("Source::TimeTable({i})"),
                 },
                 a: fmt(t.a),
                 b: fmt(t.b),
@@ -252,6 +356,75 @@ fn path<T: rt::Real>(
         ]
         .map(fmt),
         compiled: program(&Program::new(view), fmt),
+        periodic: ext
+            .periodic
+            .iter()
+            .map(|p| {
+                format!(
+                    "PeriodicDef {{ master: {}, interp: Interp::{}, origin_mm: {}, inv_h: {}, \
+                     h_mm: {}, len: {}, values: {} }}",
+                    p.master,
+                    interp_name(p.interp),
+                    fmt(p.origin_mm),
+                    fmt(p.inv_h),
+                    fmt(p.h_mm),
+                    p.len,
+                    p.values
+                )
+            })
+            .collect(),
+        tables_2d: ext
+            .tables_2d
+            .iter()
+            .map(|t| {
+                format!(
+                    "Table2dDef {{ masters: [{}, {}], grids: [{}, {}], values: {} }}",
+                    t.masters[0],
+                    t.masters[1],
+                    grid_expr(&t.grids[0], fmt),
+                    grid_expr(&t.grids[1], fmt),
+                    t.values
+                )
+            })
+            .collect(),
+        time_tables: ext
+            .time_tables
+            .iter()
+            .map(|t| {
+                format!(
+                    "TimeTableDef {{ grid: {}, values: {} }}",
+                    grid_expr(&t.grid, fmt),
+                    t.values
+                )
+            })
+            .collect(),
+        temperatures: ext
+            .temperatures
+            .iter()
+            .map(|t| {
+                format!(
+                    "TemperatureDef {{ min_c: {}, max_c: {}, initial_c: {} }}",
+                    fmt(t.min_c),
+                    fmt(t.max_c),
+                    fmt(t.initial_c)
+                )
+            })
+            .collect(),
+        inputs: ext
+            .inputs
+            .iter()
+            .map(|i| match i {
+                None => "None".to_string(),
+                Some(rt::Input::Velocity(k)) => format!("Some(Input::Velocity({k}))"),
+                Some(rt::Input::Temperature {
+                    sensor,
+                    reference_c,
+                }) => format!(
+                    "Some(Input::Temperature {{ sensor: {sensor}, reference_c: {} }})",
+                    fmt(*reference_c)
+                ),
+            })
+            .collect(),
     }
 }
 

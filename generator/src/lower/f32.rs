@@ -18,6 +18,27 @@ pub struct RuntimePlanF32 {
     pub terms: Vec<rt::Term<f32>>,
     /// Limits.
     pub limits: rt::Limits<f32>,
+    /// Periodic tables.
+    pub periodic: Vec<rt::PeriodicDef<f32>>,
+    /// Two-dimensional tables.
+    pub tables_2d: Vec<rt::Table2dDef<f32>>,
+    /// Time tables.
+    pub time_tables: Vec<rt::TimeTableDef<f32>>,
+    /// Temperature inputs.
+    pub temperatures: Vec<rt::TemperatureDef<f32>>,
+    /// Term inputs (parallel to the terms, or empty).
+    pub inputs: Vec<Option<rt::Input<f32>>>,
+}
+
+/// A grid rounded to f32.
+fn grid32(g: &rt::Grid<f64>) -> rt::Grid<f32> {
+    rt::Grid {
+        start_mm: g.start_mm as f32,
+        inv_spacing: g.inv_spacing as f32,
+        spacing_mm: g.spacing_mm as f32,
+        len: g.len,
+        positions: g.positions,
+    }
 }
 
 impl RuntimePlanF32 {
@@ -25,13 +46,62 @@ impl RuntimePlanF32 {
     pub fn new(rp: &RuntimePlan) -> RuntimePlanF32 {
         let f = |v: f64| v as f32;
         RuntimePlanF32 {
-            grids: rp.grids.map(|g| rt::Grid {
-                start_mm: f(g.start_mm),
-                inv_spacing: f(g.inv_spacing),
-                spacing_mm: f(g.spacing_mm),
-                len: g.len,
-                positions: g.positions,
-            }),
+            grids: rp.grids.map(|g| grid32(&g)),
+            periodic: rp
+                .periodic
+                .iter()
+                .map(|p| rt::PeriodicDef {
+                    master: p.master,
+                    interp: p.interp,
+                    origin_mm: f(p.origin_mm),
+                    inv_h: f(p.inv_h),
+                    h_mm: f(p.h_mm),
+                    len: p.len,
+                    values: p.values,
+                })
+                .collect(),
+            tables_2d: rp
+                .tables_2d
+                .iter()
+                .map(|t| rt::Table2dDef {
+                    masters: t.masters,
+                    grids: [grid32(&t.grids[0]), grid32(&t.grids[1])],
+                    values: t.values,
+                })
+                .collect(),
+            time_tables: rp
+                .time_tables
+                .iter()
+                .map(|t| rt::TimeTableDef {
+                    grid: grid32(&t.grid),
+                    values: t.values,
+                })
+                .collect(),
+            temperatures: rp
+                .temperatures
+                .iter()
+                .map(|t| rt::TemperatureDef {
+                    min_c: f(t.min_c),
+                    max_c: f(t.max_c),
+                    initial_c: f(t.initial_c),
+                })
+                .collect(),
+            inputs: rp
+                .inputs
+                .iter()
+                .map(|i| {
+                    i.map(|i| match i {
+                        rt::Input::Velocity(k) => rt::Input::Velocity(k),
+                        rt::Input::Temperature {
+                            sensor,
+                            reference_c,
+                        } => rt::Input::Temperature {
+                            sensor,
+                            reference_c: f(reference_c),
+                        },
+                    })
+                })
+                .collect(),
             values: rp.values.iter().map(|&v| f(v)).collect(),
             terms: rp
                 .terms
@@ -40,6 +110,9 @@ impl RuntimePlanF32 {
                     source: match t.source {
                         rt::Source::Table(i) => rt::Source::Table(i),
                         rt::Source::Constant(v) => rt::Source::Constant(f(v)),
+                        rt::Source::Periodic(i) => rt::Source::Periodic(i),
+                        rt::Source::Table2d(i) => rt::Source::Table2d(i),
+                        rt::Source::TimeTable(i) => rt::Source::TimeTable(i),
                     },
                     a: f(t.a),
                     b: f(t.b),
@@ -66,9 +139,20 @@ impl RuntimePlanF32 {
         }
     }
 
+    /// The runtime's view of the f32 format-2 arrays.
+    pub fn ext(&self) -> rt::PlanExt<'_, f32> {
+        rt::PlanExt {
+            periodic: &self.periodic,
+            tables_2d: &self.tables_2d,
+            time_tables: &self.time_tables,
+            temperatures: &self.temperatures,
+            inputs: &self.inputs,
+        }
+    }
+
     /// The validated view (the rounding can make a plan invalid, e.g. a
     /// spacing that underflows).
     pub fn view<'a>(&'a self, rp: &'a RuntimePlan) -> Result<rt::PlanView<'a, f32>> {
-        Ok(rt::PlanView::new(self.def(rp)).map_err(LoweringError::Runtime)?)
+        Ok(rt::PlanView::with_ext(self.def(rp), self.ext()).map_err(LoweringError::Runtime)?)
     }
 }

@@ -22,6 +22,73 @@ pub struct Program<T> {
     pub tables: Vec<TableEval>,
     /// The offset of each slave, in slave order.
     pub slaves: Vec<SlaveSum<T>>,
+    /// The periodic table evaluations, in order (format 2).
+    pub periodic: Vec<ExtEval<rt::PeriodicDef<T>>>,
+    /// The 2-D table evaluations, in order (format 2).
+    pub tables_2d: Vec<ExtEval<rt::Table2dDef<T>>>,
+    /// The time table evaluations, in order (format 2).
+    pub time_tables: Vec<ExtEval<rt::TimeTableDef<T>>>,
+    /// Whether any slave has [`SlaveSum::input_terms`]: then the
+    /// position-only offsets are those at rest, at the temperature inputs'
+    /// initial values and at power-on.
+    pub has_input_terms: bool,
+}
+
+/// A format-2 table evaluation: `p[k] = periodic_value(def, values[range], q[master])`,
+/// `d[k] = bilinear(def, values[range], q[a], q[b])` or `w[k] =
+/// time_value(def, values[range], t_on)` (the runtime's functions).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExtEval<D> {
+    /// Index of the table among its kind.
+    pub index: usize,
+    /// Its definition (its `values` index refers to the plan's value
+    /// array; the evaluation reads `range` of [`Program::values`]).
+    pub def: D,
+    /// Where its numbers are in [`Program::values`].
+    pub range: Range<usize>,
+}
+
+/// Where an input term's value comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Slot {
+    /// Position table `t[k]`.
+    Table(usize),
+    /// Periodic table `p[k]`.
+    Periodic(usize),
+    /// 2-D table `d[k]`.
+    Table2d(usize),
+    /// Time table `w[k]`.
+    Time(usize),
+    /// The constant 1 (a constant's value is folded into the factor).
+    One,
+}
+
+/// The input a term is multiplied by.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum InputFactor<T> {
+    /// None (`× 1`, left out).
+    One,
+    /// The commanded velocity of a master axis, mm/min.
+    Velocity(usize),
+    /// `T[sensor] − reference`, K.
+    Temperature {
+        /// The temperature input.
+        sensor: usize,
+        /// The reference, °C.
+        reference_c: T,
+    },
+}
+
+/// `acc = acc + value(slot) · factor · input`, left to right (a [`Slot::One`]
+/// value and an [`InputFactor::One`] input are exact factors 1 and left out).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct InputTermOp<T> {
+    /// The value.
+    pub slot: Slot,
+    /// The lever factor.
+    pub factor: Factor<T>,
+    /// The input.
+    pub input: InputFactor<T>,
 }
 
 /// The segment of a master position on its axis' grid.
@@ -63,6 +130,9 @@ pub struct SlaveSum<T> {
     pub fold: Vec<FoldPart<T>>,
     /// The table terms, added to the fold in order.
     pub terms: Vec<TableTerm<T>>,
+    /// The terms with an input or a format-2 source, added after `terms`
+    /// in order.
+    pub input_terms: Vec<InputTermOp<T>>,
 }
 
 /// One part of a slave's folded constant terms.
@@ -142,15 +212,55 @@ impl<T: rt::Real> Program<T> {
                 reverse,
             });
         }
-        let slaves = (0..def.slaves.len())
+        let slaves: Vec<SlaveSum<T>> = (0..def.slaves.len())
             .map(|index| slave_sum(view, index))
+            .collect();
+        let ext = view.ext();
+        let mut copy = |vals: &[T]| {
+            let at = values.len();
+            values.extend_from_slice(vals);
+            at..at + vals.len()
+        };
+        let periodic = ext
+            .periodic
+            .iter()
+            .enumerate()
+            .map(|(index, d)| ExtEval {
+                index,
+                def: *d,
+                range: copy(view.periodic_values(index)),
+            })
+            .collect();
+        let tables_2d = ext
+            .tables_2d
+            .iter()
+            .enumerate()
+            .map(|(index, d)| ExtEval {
+                index,
+                def: *d,
+                range: copy(view.table_2d_values(index)),
+            })
+            .collect();
+        let time_tables = ext
+            .time_tables
+            .iter()
+            .enumerate()
+            .map(|(index, d)| ExtEval {
+                index,
+                def: *d,
+                range: copy(view.time_table_values(index)),
+            })
             .collect();
         Program {
             segments,
             values,
             direction_dependent: def.tables.iter().any(|t| t.reverse_values().is_some()),
             tables,
+            has_input_terms: slaves.iter().any(|s| !s.input_terms.is_empty()),
             slaves,
+            periodic,
+            tables_2d,
+            time_tables,
         }
     }
 }
@@ -171,25 +281,66 @@ fn slave_sum<T: rt::Real>(view: &rt::PlanView<'_, T>, index: usize) -> SlaveSum<
     }
     let s = &def.slaves[index];
     let first = s.first_term as usize;
+    let inputs = view.ext().inputs;
+    let factor = |a: T, b: T, axis: usize| {
+        if b == T::ZERO {
+            Factor::Constant(a)
+        } else {
+            Factor::Lever { a, b, axis }
+        }
+    };
     let terms = def.terms[first..first + s.terms as usize]
         .iter()
-        .filter_map(|t| match t.source {
+        .enumerate()
+        .filter(|(k, _)| inputs.get(first + k).copied().flatten().is_none())
+        .filter_map(|(_, t)| match t.source {
             rt::Source::Table(i) => Some(TableTerm {
                 table: i as usize,
-                factor: if t.b == T::ZERO {
-                    Factor::Constant(t.a)
-                } else {
-                    Factor::Lever {
-                        a: t.a,
-                        b: t.b,
-                        axis: t.lever_axis().unwrap_or(0),
-                    }
-                },
+                factor: factor(t.a, t.b, t.lever_axis().unwrap_or(0)),
             }),
-            rt::Source::Constant(_) => None,
+            _ => None,
         })
         .collect();
-    SlaveSum { index, fold, terms }
+    let input_terms = view
+        .input_terms(index)
+        .iter()
+        .map(|t| {
+            let k = t.slot as usize;
+            let slot = if k == rt::plan::SLOT_ONE {
+                Slot::One
+            } else if k >= rt::plan::SLOT_TIME {
+                Slot::Time(k - rt::plan::SLOT_TIME)
+            } else if k >= rt::plan::SLOT_2D {
+                Slot::Table2d(k - rt::plan::SLOT_2D)
+            } else if k >= rt::plan::SLOT_PERIODIC {
+                Slot::Periodic(k - rt::plan::SLOT_PERIODIC)
+            } else {
+                Slot::Table(k)
+            };
+            let i = t.input;
+            let input = if i == rt::plan::INPUT_ONE {
+                InputFactor::One
+            } else if i >= rt::plan::INPUT_TEMPERATURE {
+                InputFactor::Temperature {
+                    sensor: (i - rt::plan::INPUT_TEMPERATURE) as usize,
+                    reference_c: t.r,
+                }
+            } else {
+                InputFactor::Velocity((i - rt::plan::INPUT_VELOCITY) as usize)
+            };
+            InputTermOp {
+                slot,
+                factor: factor(t.a, t.b, t.axis as usize),
+                input,
+            }
+        })
+        .collect();
+    SlaveSum {
+        index,
+        fold,
+        terms,
+        input_terms,
+    }
 }
 
 #[cfg(test)]

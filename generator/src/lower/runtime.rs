@@ -3,7 +3,7 @@
 
 use crate::core::error::{LoweringError, Result};
 use crate::core::machine::CamInterpolation;
-use crate::plan::{CompensationPlan, Lever, Source, Table};
+use crate::plan::{CompensationPlan, Input, Lever, Source, Table};
 use gantrycomp_runtime as rt;
 use gantrycomp_runtime::plan::{EQUIDISTANT, NO_AXIS, NO_REVERSE};
 
@@ -24,6 +24,28 @@ pub struct RuntimePlan {
     pub limits: rt::Limits<f64>,
     /// Slave names, parallel to `slaves`.
     pub slave_names: Vec<String>,
+    /// Periodic tables (format 2).
+    pub periodic: Vec<rt::PeriodicDef<f64>>,
+    /// Two-dimensional tables (format 2).
+    pub tables_2d: Vec<rt::Table2dDef<f64>>,
+    /// Tables over the time since power-on (format 2).
+    pub time_tables: Vec<rt::TimeTableDef<f64>>,
+    /// Temperature inputs (format 2).
+    pub temperatures: Vec<rt::TemperatureDef<f64>>,
+    /// The input of each term, parallel to `terms`, or empty when no term
+    /// has one (format 2).
+    pub inputs: Vec<Option<rt::Input<f64>>>,
+}
+
+/// An equidistant runtime grid.
+fn eq_grid(start: f64, spacing: f64, len: u32) -> rt::Grid<f64> {
+    rt::Grid {
+        start_mm: start,
+        inv_spacing: 1.0 / spacing,
+        spacing_mm: spacing,
+        len,
+        positions: EQUIDISTANT,
+    }
 }
 
 /// `(start, spacing, explicit positions)` of an axis' grid: what every
@@ -57,8 +79,22 @@ impl RuntimePlan {
         for t in &plan.tables {
             layout.table(t)?;
         }
-        let (terms, slaves) = terms_and_slaves(plan)?;
+        let (periodic, tables_2d, time_tables) = layout.ext_tables(plan)?;
+        let (terms, inputs, slaves) = terms_and_slaves(plan)?;
         let rp = RuntimePlan {
+            periodic,
+            tables_2d,
+            time_tables,
+            temperatures: plan
+                .temperatures
+                .iter()
+                .map(|t| rt::TemperatureDef {
+                    min_c: t.min_c,
+                    max_c: t.max_c,
+                    initial_c: t.initial_c,
+                })
+                .collect(),
+            inputs,
             grids: layout.grids,
             values: layout.values,
             tables: layout.tables,
@@ -71,8 +107,19 @@ impl RuntimePlan {
             },
             slave_names: plan.slaves.iter().map(|s| s.name.clone()).collect(),
         };
-        rt::PlanView::new(rp.def()).map_err(LoweringError::Runtime)?;
+        rt::PlanView::with_ext(rp.def(), rp.ext()).map_err(LoweringError::Runtime)?;
         Ok(rp)
+    }
+
+    /// The runtime's borrowed view of the format-2 arrays.
+    pub fn ext(&self) -> rt::PlanExt<'_, f64> {
+        rt::PlanExt {
+            periodic: &self.periodic,
+            tables_2d: &self.tables_2d,
+            time_tables: &self.time_tables,
+            temperatures: &self.temperatures,
+            inputs: &self.inputs,
+        }
     }
 
     /// The runtime's borrowed view of the arrays.
@@ -89,7 +136,7 @@ impl RuntimePlan {
 
     /// The validated view (validation already passed in `from_plan`).
     pub fn view(&self) -> Result<rt::PlanView<'_, f64>> {
-        Ok(rt::PlanView::new(self.def()).map_err(LoweringError::Runtime)?)
+        Ok(rt::PlanView::with_ext(self.def(), self.ext()).map_err(LoweringError::Runtime)?)
     }
 
     /// The binary image.
@@ -151,16 +198,12 @@ impl RuntimePlan {
         })
     }
 
-    /// The binary image of the plan (`runtime/plan.bin`).
+    /// The binary image of the plan (`runtime/plan.bin`, format 2).
     pub fn image(&self) -> Result<Vec<u8>> {
-        let n = rt::image::image_len(
-            self.slaves.len(),
-            self.tables.len(),
-            self.terms.len(),
-            self.values.len(),
-        );
+        let n = rt::image::image_len_ext(&self.def(), &self.ext());
         let mut out = vec![0u8; n];
-        let used = rt::image::encode(&self.def(), &mut out).map_err(LoweringError::Image)?;
+        let used = rt::image::encode_ext(&self.def(), &self.ext(), &mut out)
+            .map_err(LoweringError::Image)?;
         out.truncate(used);
         Ok(out)
     }
@@ -225,6 +268,96 @@ impl Layout {
         Ok(())
     }
 
+    /// The periodic, 2-D and time tables of `plan`, their values at the end
+    /// of the value array (a periodic table's values and slopes each closed
+    /// by their first, so that the segment after the last point needs no
+    /// wrap in the cycle).
+    #[allow(clippy::type_complexity)]
+    fn ext_tables(
+        &mut self,
+        plan: &CompensationPlan,
+    ) -> Result<
+        (
+            Vec<rt::PeriodicDef<f64>>,
+            Vec<rt::Table2dDef<f64>>,
+            Vec<rt::TimeTableDef<f64>>,
+        ),
+        LoweringError,
+    > {
+        let len32 = |n: usize, name: &str| {
+            u32::try_from(n).map_err(|_| LoweringError::TableTooLong(name.to_string()))
+        };
+        let mut periodic = Vec::new();
+        for p in &plan.periodic_tables {
+            let n = p.values.len();
+            let (interp, arrays) = match p.interpolation {
+                CamInterpolation::Linear => (rt::Interp::Linear, vec![&p.values]),
+                CamInterpolation::Cubic => (rt::Interp::Cubic, vec![&p.values, &p.slopes]),
+                CamInterpolation::Quintic => {
+                    return Err(LoweringError::Unsupported {
+                        target: "runtime",
+                        what: "quintic periodic tables",
+                    })
+                }
+            };
+            if n < 2 || !(p.lead_mm > 0.0) || !p.lead_mm.is_finite() {
+                return Err(LoweringError::TableShape(p.name.clone()));
+            }
+            if arrays.iter().any(|a| a.len() != n) {
+                return Err(LoweringError::ArrayLengths(p.name.clone()));
+            }
+            let at = value_index(self.values.len())?;
+            for a in arrays {
+                self.values.extend_from_slice(a);
+                self.values.push(a[0]);
+            }
+            periodic.push(rt::PeriodicDef {
+                master: p.master.index() as u8,
+                interp,
+                origin_mm: p.origin_mm,
+                inv_h: n as f64 / p.lead_mm,
+                h_mm: p.lead_mm / n as f64,
+                len: len32(n, &p.name)?,
+                values: at,
+            });
+        }
+        let mut tables_2d = Vec::new();
+        for t in &plan.tables_2d {
+            let ok = t.len.iter().all(|&n| n >= 2)
+                && t.spacing_mm.iter().all(|&h| h > 0.0 && h.is_finite())
+                && t.masters[0] != t.masters[1];
+            if !ok {
+                return Err(LoweringError::TableShape(t.name.clone()));
+            }
+            if t.values.len() != t.len[0] * t.len[1] {
+                return Err(LoweringError::ArrayLengths(t.name.clone()));
+            }
+            let at = value_index(self.values.len())?;
+            self.values.extend_from_slice(&t.values);
+            tables_2d.push(rt::Table2dDef {
+                masters: t.masters.map(|a| a.index() as u8),
+                grids: [
+                    eq_grid(t.start_mm[0], t.spacing_mm[0], len32(t.len[0], &t.name)?),
+                    eq_grid(t.start_mm[1], t.spacing_mm[1], len32(t.len[1], &t.name)?),
+                ],
+                values: at,
+            });
+        }
+        let mut time_tables = Vec::new();
+        for t in &plan.time_tables {
+            if t.values.len() < 2 || !(t.spacing_s > 0.0) || !t.spacing_s.is_finite() {
+                return Err(LoweringError::TableShape(t.name.clone()));
+            }
+            let at = value_index(self.values.len())?;
+            self.values.extend_from_slice(&t.values);
+            time_tables.push(rt::TimeTableDef {
+                grid: eq_grid(0.0, t.spacing_s, len32(t.values.len(), &t.name)?),
+                values: at,
+            });
+        }
+        Ok((periodic, tables_2d, time_tables))
+    }
+
     /// The grid of `t`'s axis: set by the first table of the axis (its
     /// explicit positions go into the value array), equal for the others.
     fn grid(&mut self, t: &Table, len: u32) -> Result<(), LoweringError> {
@@ -256,36 +389,54 @@ impl Layout {
     }
 }
 
-/// The runtime's terms `v·(a + b·q[axis])` and slaves of `plan`.
+/// The runtime's terms `v·(a + b·q[axis])·x`, their inputs `x` (empty
+/// when no term has one) and the slaves of `plan`. A velocity input's
+/// 10⁻³ (mm/min → m/min) goes into `a` and `b`: the runtime multiplies by
+/// the velocity in mm/min.
+#[allow(clippy::type_complexity)]
 fn terms_and_slaves(
     plan: &CompensationPlan,
-) -> Result<(Vec<rt::Term<f64>>, Vec<rt::SlaveDef>), LoweringError> {
+) -> Result<
+    (
+        Vec<rt::Term<f64>>,
+        Vec<Option<rt::Input<f64>>>,
+        Vec<rt::SlaveDef>,
+    ),
+    LoweringError,
+> {
     let count16 = |n: usize| u16::try_from(n).map_err(|_| LoweringError::TooMany("terms"));
+    let index16 = |i: usize| u16::try_from(i).map_err(|_| LoweringError::TableIndex(i));
     let mut terms = Vec::new();
+    let mut inputs = Vec::new();
     let mut slaves = Vec::new();
     for s in &plan.slaves {
         let first_term = count16(terms.len())?;
         for t in &s.terms {
             let source = match &t.source {
-                Source::Table { table } => rt::Source::Table(
-                    u16::try_from(*table).map_err(|_| LoweringError::TableIndex(*table))?,
-                ),
+                Source::Table { table } => rt::Source::Table(index16(*table)?),
                 Source::Constant { value } => rt::Source::Constant(*value),
-                Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {
-                    return Err(LoweringError::Unsupported {
-                        target: "runtime",
-                        what: "periodic, 2-D and time tables",
-                    })
-                }
+                Source::Periodic { table } => rt::Source::Periodic(index16(*table)?),
+                Source::Table2d { table } => rt::Source::Table2d(index16(*table)?),
+                Source::TimeTable { table } => rt::Source::TimeTable(index16(*table)?),
             };
-            if t.input.is_some() {
-                return Err(LoweringError::Unsupported {
-                    target: "runtime",
-                    what: "velocity and temperature inputs",
-                });
-            }
-            let (a, b, axis) = lever_factors(t.gain, t.lever.as_ref());
+            let (mut a, mut b, axis) = lever_factors(t.gain, t.lever.as_ref());
+            let input = match &t.input {
+                None => None,
+                Some(Input::Velocity { axis }) => {
+                    a *= 1e-3;
+                    b *= 1e-3;
+                    Some(rt::Input::Velocity(axis.index() as u8))
+                }
+                Some(Input::Temperature {
+                    sensor,
+                    reference_c,
+                }) => Some(rt::Input::Temperature {
+                    sensor: u8::try_from(*sensor).map_err(|_| LoweringError::TooMany("temperatures"))?,
+                    reference_c: *reference_c,
+                }),
+            };
             terms.push(rt::Term { source, a, b, axis });
+            inputs.push(input);
         }
         slaves.push(rt::SlaveDef {
             master: s.master.index() as u8,
@@ -293,7 +444,10 @@ fn terms_and_slaves(
             terms: count16(s.terms.len())?,
         });
     }
-    Ok((terms, slaves))
+    if inputs.iter().all(Option::is_none) {
+        inputs.clear();
+    }
+    Ok((terms, inputs, slaves))
 }
 
 /// `gain · v · lever` as the runtime's `v · (a + b·q[axis])`: without a

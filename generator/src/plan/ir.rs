@@ -49,8 +49,9 @@ use crate::core::components::{Axis, Component};
 use crate::core::machine::CamInterpolation;
 use serde::{Deserialize, Serialize};
 
-/// Version of the `plan.json` layout.
-pub const PLAN_FORMAT_VERSION: u32 = 1;
+/// Version of the `plan.json` layout: 2 adds the optional format-2 parts
+/// (a format-1 plan reads as one without them).
+pub const PLAN_FORMAT_VERSION: u32 = 2;
 
 /// Most temperature inputs a plan may have (one per drive).
 pub const MAX_TEMPERATURES: usize = 4;

@@ -329,6 +329,15 @@ impl StIr {
         let rp = RuntimePlan::from_plan(plan)?;
         let view = rp.view()?;
         let program = Program::new(&view);
+        // The ST blocks do not evaluate the format-2 parts yet: refuse
+        // rather than leave their terms out.
+        if program.has_input_terms {
+            return Err(crate::core::error::LoweringError::Unsupported {
+                target: "Structured Text",
+                what: "periodic, 2-D and time tables, velocity and temperature inputs",
+            }
+            .into());
+        }
         let first_cam_id = opts
             .nc_cam_first_table_id
             .filter(|_| dialect == Dialect::TwinCat);
