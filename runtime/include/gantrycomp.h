@@ -3,7 +3,8 @@
  * Storage: reserve GC_ENGINE_SIZE bytes aligned to 8 (a static gc_engine),
  * initialise it with gc_engine_init and do not move it afterwards. The
  * functions are not reentrant: call them from one task.
- * Units: positions mm, velocities mm/min, offsets um.
+ * Units: positions mm, velocities mm/min, temperatures degC, time s,
+ * offsets um. Images of format 1 and 2 load.
  * Checked against runtime/src/capi.rs by tests/tests/capi.rs. */
 #ifndef GANTRYCOMP_H
 #define GANTRYCOMP_H
@@ -15,13 +16,15 @@
 extern "C" {
 #endif
 
-#define GC_ENGINE_SIZE 24576
+#define GC_ENGINE_SIZE 32768
 
 /* The largest plan an image may hold (GC_TOO_LARGE beyond); gantrycomp
  * generate refuses a plan over these limits. */
 #define GC_MAX_TABLES 16
 #define GC_MAX_TERMS 64
 #define GC_MAX_VALUES 2048
+/* Temperature inputs of a plan (gc_engine_cycle_inputs' temp_c). */
+#define GC_MAX_TEMPERATURES 4
 
 /* Return codes: 0 success, > 0 cycle fault (outputs held), < 0 error. */
 #define GC_OK 0
@@ -46,6 +49,9 @@ extern "C" {
 #define GC_STATUS_SWAPPED 0x0010u
 #define GC_STATUS_STANDBY 0x0020u
 #define GC_STATUS_FAULT_LATCHED 0x0040u
+/* A temperature or time-since-power-on reading was NaN or out of range:
+ * the last valid one was used (not a fault). */
+#define GC_STATUS_INPUT_HELD 0x0080u
 
 typedef struct gc_engine {
     _Alignas(8) uint8_t opaque[GC_ENGINE_SIZE];
@@ -56,8 +62,15 @@ int32_t gc_engine_init(gc_engine *e, const uint8_t *image, size_t len);
 int32_t gc_engine_load_standby(gc_engine *e, const uint8_t *image, size_t len);
 void gc_engine_request_swap(gc_engine *e);
 void gc_engine_acknowledge(gc_engine *e);
+/* One cycle without temperature or time readings (a plan that reads them
+ * holds them and sets GC_STATUS_INPUT_HELD). */
 int32_t gc_engine_cycle(gc_engine *e, const float q_mm[3], const float v_mm_min[3],
                         float offsets_um[4], uint16_t *status);
+/* One cycle with the temperatures (degC; NULL: no reading) and the time
+ * since power-on (s; NAN: no reading). */
+int32_t gc_engine_cycle_inputs(gc_engine *e, const float q_mm[3], const float v_mm_min[3],
+                               const float temp_c[GC_MAX_TEMPERATURES], float t_on_s,
+                               float offsets_um[4], uint16_t *status);
 
 #ifdef __cplusplus
 }

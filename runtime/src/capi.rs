@@ -9,7 +9,8 @@
 
 use crate::engine::{Engine, RuntimeError};
 use crate::image::{ImageError, PlanBuf};
-use crate::plan::{PlanView, AXES, MAX_SLAVES};
+use crate::engine::Inputs;
+use crate::plan::{PlanView, AXES, MAX_SLAVES, MAX_TEMPERATURES};
 use core::mem::MaybeUninit;
 
 /// Most tables an image may hold through the C API (`GC_MAX_TABLES`).
@@ -18,10 +19,12 @@ pub const GC_TABLES: usize = crate::image::CARD_MAX_TABLES;
 pub const GC_TERMS: usize = crate::image::CARD_MAX_TERMS;
 /// Most table values (`GC_MAX_VALUES`).
 pub const GC_VALUES: usize = crate::image::CARD_MAX_VALUES;
+/// Temperature inputs a plan may have (`GC_MAX_TEMPERATURES`).
+pub const GC_TEMPERATURES: usize = MAX_TEMPERATURES;
 /// Bytes the C side reserves for a [`GcEngine`] (the header's
 /// `GC_ENGINE_SIZE`): an upper bound of its size on every target, checked at
 /// compile time.
-pub const GC_ENGINE_STORAGE: usize = 24576;
+pub const GC_ENGINE_STORAGE: usize = 32768;
 /// Size of [`GcEngine`] on this target.
 pub const GC_ENGINE_SIZE: usize = core::mem::size_of::<GcEngine>();
 const _: () = assert!(GC_ENGINE_SIZE <= GC_ENGINE_STORAGE);
@@ -261,7 +264,9 @@ pub unsafe extern "C" fn gc_engine_acknowledge(e: *mut GcEngine) {
 /// One control cycle: master positions `q_mm[3]` (mm) and velocities
 /// `v_mm_min[3]` (mm/min) in; offsets `offsets_um[4]` (µm) and the status
 /// word out. Returns 0, a positive fault code (outputs held) or a negative
-/// error code.
+/// error code. No temperature or time reading: a plan with temperature
+/// inputs or time tables holds them (`GC_STATUS_INPUT_HELD`); see
+/// [`gc_engine_cycle_inputs`].
 ///
 /// # Safety
 /// `e` as above; `q_mm` and `v_mm_min` point to 3 floats, `offsets_um` to 4,
@@ -274,10 +279,40 @@ pub unsafe extern "C" fn gc_engine_cycle(
     offsets_um: *mut f32,
     status: *mut u16,
 ) -> i32 {
+    unsafe {
+        gc_engine_cycle_inputs(
+            e,
+            q_mm,
+            v_mm_min,
+            core::ptr::null(),
+            f32::NAN,
+            offsets_um,
+            status,
+        )
+    }
+}
+
+/// [`gc_engine_cycle`] with the format-2 inputs: `temp_c[4]` the
+/// temperatures (°C, in the order of the plan's temperature inputs; null: no
+/// reading) and `t_on_s` the time since power-on (s; NaN: no reading). A
+/// reading that is NaN or outside its input's range is not used: the last
+/// valid one holds and `GC_STATUS_INPUT_HELD` is set (not a fault).
+///
+/// # Safety
+/// As [`gc_engine_cycle`]; `temp_c` is null or points to 4 floats.
+#[no_mangle]
+pub unsafe extern "C" fn gc_engine_cycle_inputs(
+    e: *mut GcEngine,
+    q_mm: *const f32,
+    v_mm_min: *const f32,
+    temp_c: *const f32,
+    t_on_s: f32,
+    offsets_um: *mut f32,
+    status: *mut u16,
+) -> i32 {
     if q_mm.is_null() || v_mm_min.is_null() || offsets_um.is_null() || status.is_null() {
         return code::NULL;
     }
-    // SAFETY: the caller guarantees `e`.
     let Some(engine) = (unsafe { engine(e) }) else {
         return if e.is_null() {
             code::NULL
@@ -285,17 +320,18 @@ pub unsafe extern "C" fn gc_engine_cycle(
             code::NOT_READY
         };
     };
-    // SAFETY: non-null and, by contract, 3 readable floats each (unaligned
-    // reads: C arrays of float are 4-aligned, which is all f32 needs).
     let (q, v) = unsafe {
         (
             (q_mm as *const [f32; AXES]).read(),
             (v_mm_min as *const [f32; AXES]).read(),
         )
     };
-    let o = engine.cycle(q, v);
+    let mut x = Inputs::new(q, v).with_time_on(t_on_s);
+    if !temp_c.is_null() {
+        x.temp_c = unsafe { (temp_c as *const [f32; MAX_TEMPERATURES]).read() };
+    }
+    let o = engine.cycle_with(&x);
     if o.status.has(crate::Status::SWAPPED) {
-        // SAFETY: `e` is valid; bookkeeping fields only.
         unsafe {
             let (active, standby) = slots(e);
             if standby.read() != NONE {
@@ -304,7 +340,6 @@ pub unsafe extern "C" fn gc_engine_cycle(
             }
         }
     }
-    // SAFETY: non-null and, by contract, room for 4 floats and one u16.
     unsafe {
         (offsets_um as *mut [f32; MAX_SLAVES]).write(o.offsets_um);
         status.write(o.status.0);

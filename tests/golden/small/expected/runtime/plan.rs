@@ -5,10 +5,11 @@
 #[allow(clippy::all, clippy::pedantic, clippy::indexing_slicing, unused_imports, dead_code)]
 pub mod plan {
     use gantrycomp_runtime::plan::{
-        evaluate, segment, Grid, Interp, Limits, PlanDef, SlaveDef, Source, TableDef, Term,
-        MAX_SLAVES, MAX_TABLES,
+        bilinear, evaluate, periodic_value, segment, time_value, Grid, Input, Interp, Limits,
+        PeriodicDef, PlanDef, PlanError, PlanExt, PlanView, SlaveDef, Source, Table2dDef,
+        TableDef, TemperatureDef, Term, TimeTableDef, MAX_SLAVES, MAX_TABLES,
     };
-    use gantrycomp_runtime::Offsets;
+    use gantrycomp_runtime::{Inputs, Offsets};
 
     /// Number of slave drives (X1, X2, Y, Z).
     pub const SLAVES: usize = 4;
@@ -157,6 +158,38 @@ pub mod plan {
             limits: Limits { max_offset_um: 250.0, max_step_um: 0.5, hysteresis_mm_min: 10.0 },
         };
 
+        static PERIODIC: [PeriodicDef<f64>; 0] = [
+        ];
+
+        static TABLES_2D: [Table2dDef<f64>; 0] = [
+        ];
+
+        static TIME_TABLES: [TimeTableDef<f64>; 0] = [
+        ];
+
+        static TEMPERATURES: [TemperatureDef<f64>; 0] = [
+        ];
+
+        /// The input of each term of `PLAN` (empty: none has one).
+        static INPUTS: [Option<Input<f64>>; 0] = [
+        ];
+
+        /// The plan's format-2 parts (periodic, 2-D and time tables,
+        /// temperature inputs, the terms' inputs); empty for a plan of
+        /// position terms only.
+        pub static EXT: PlanExt<'static, f64> = PlanExt {
+            periodic: &PERIODIC,
+            tables_2d: &TABLES_2D,
+            time_tables: &TIME_TABLES,
+            temperatures: &TEMPERATURES,
+            inputs: &INPUTS,
+        };
+
+        /// The validated view of `PLAN` with `EXT`.
+        pub fn view() -> Result<PlanView<'static, f64>, PlanError> {
+            PlanView::with_ext(PLAN, EXT)
+        }
+
         static P1: [f64; 5] = [0.0, 5.0, 15.0, 30.0, 50.0, ];
 
         /// Every table's values in one array: one base address for the cycle.
@@ -182,6 +215,13 @@ pub mod plan {
             fn direction_dependent(&self) -> bool {
                 true
             }
+            fn temperatures(&self) -> &[TemperatureDef<f64>] {
+                &TEMPERATURES
+            }
+            fn uses_time(&self) -> bool {
+                false
+            }
+            /// Positions only.
             #[inline]
             fn raw_offsets(
                 &self,
@@ -189,8 +229,30 @@ pub mod plan {
                 reverse: [bool; 3],
                 _scratch: &mut [f64; MAX_TABLES],
             ) -> ([f64; MAX_SLAVES], bool) {
-                let [qx, qy, qz] = q;
-                let _ = (qx, qy, qz, reverse);
+                self.offsets_at(&Inputs::new(q, [0.0; 3]), reverse)
+            }
+            #[inline]
+            fn raw_offsets_at(
+                &self,
+                x: &Inputs<f64>,
+                reverse: [bool; 3],
+                _scratch: &mut [f64; MAX_TABLES],
+            ) -> ([f64; MAX_SLAVES], bool) {
+                self.offsets_at(x, reverse)
+            }
+        }
+
+        impl Compiled {
+            /// The cycle's offsets at the machine state `x` (the operations
+            /// of `PlanView::raw_offsets_at`, in the same order).
+            #[inline(always)]
+            fn offsets_at(
+                &self,
+                x: &Inputs<f64>,
+                reverse: [bool; 3],
+            ) -> ([f64; MAX_SLAVES], bool) {
+                let [qx, qy, qz] = x.q_mm;
+                let _ = (qx, qy, qz, reverse, x);
                 let s0 = segment(&PLAN.grids[0], &[], qx);
                 let s1 = segment(&PLAN.grids[1], &P1, qy);
                 let out = false | s0.out | s1.out;
@@ -209,6 +271,7 @@ pub mod plan {
                 } else {
                     evaluate(&TV[70..80], 5, Interp::Cubic, &s1)
                 };
+                let out = out;
                 let mut r = [0.0; MAX_SLAVES];
                 let mut acc = 0.04 * qy;
                 acc = acc + t1 * 1.0;
@@ -359,6 +422,38 @@ pub mod plan {
             limits: Limits { max_offset_um: 250.0, max_step_um: 0.5, hysteresis_mm_min: 10.0 },
         };
 
+        static PERIODIC: [PeriodicDef<f32>; 0] = [
+        ];
+
+        static TABLES_2D: [Table2dDef<f32>; 0] = [
+        ];
+
+        static TIME_TABLES: [TimeTableDef<f32>; 0] = [
+        ];
+
+        static TEMPERATURES: [TemperatureDef<f32>; 0] = [
+        ];
+
+        /// The input of each term of `PLAN` (empty: none has one).
+        static INPUTS: [Option<Input<f32>>; 0] = [
+        ];
+
+        /// The plan's format-2 parts (periodic, 2-D and time tables,
+        /// temperature inputs, the terms' inputs); empty for a plan of
+        /// position terms only.
+        pub static EXT: PlanExt<'static, f32> = PlanExt {
+            periodic: &PERIODIC,
+            tables_2d: &TABLES_2D,
+            time_tables: &TIME_TABLES,
+            temperatures: &TEMPERATURES,
+            inputs: &INPUTS,
+        };
+
+        /// The validated view of `PLAN` with `EXT`.
+        pub fn view() -> Result<PlanView<'static, f32>, PlanError> {
+            PlanView::with_ext(PLAN, EXT)
+        }
+
         static P1: [f32; 5] = [0.0, 5.0, 15.0, 30.0, 50.0, ];
 
         /// Every table's values in one array: one base address for the cycle.
@@ -384,6 +479,13 @@ pub mod plan {
             fn direction_dependent(&self) -> bool {
                 true
             }
+            fn temperatures(&self) -> &[TemperatureDef<f32>] {
+                &TEMPERATURES
+            }
+            fn uses_time(&self) -> bool {
+                false
+            }
+            /// Positions only.
             #[inline]
             fn raw_offsets(
                 &self,
@@ -391,8 +493,30 @@ pub mod plan {
                 reverse: [bool; 3],
                 _scratch: &mut [f32; MAX_TABLES],
             ) -> ([f32; MAX_SLAVES], bool) {
-                let [qx, qy, qz] = q;
-                let _ = (qx, qy, qz, reverse);
+                self.offsets_at(&Inputs::new(q, [0.0; 3]), reverse)
+            }
+            #[inline]
+            fn raw_offsets_at(
+                &self,
+                x: &Inputs<f32>,
+                reverse: [bool; 3],
+                _scratch: &mut [f32; MAX_TABLES],
+            ) -> ([f32; MAX_SLAVES], bool) {
+                self.offsets_at(x, reverse)
+            }
+        }
+
+        impl Compiled {
+            /// The cycle's offsets at the machine state `x` (the operations
+            /// of `PlanView::raw_offsets_at`, in the same order).
+            #[inline(always)]
+            fn offsets_at(
+                &self,
+                x: &Inputs<f32>,
+                reverse: [bool; 3],
+            ) -> ([f32; MAX_SLAVES], bool) {
+                let [qx, qy, qz] = x.q_mm;
+                let _ = (qx, qy, qz, reverse, x);
                 let s0 = segment(&PLAN.grids[0], &[], qx);
                 let s1 = segment(&PLAN.grids[1], &P1, qy);
                 let out = false | s0.out | s1.out;
@@ -411,6 +535,7 @@ pub mod plan {
                 } else {
                     evaluate(&TV[70..80], 5, Interp::Cubic, &s1)
                 };
+                let out = out;
                 let mut r = [0.0; MAX_SLAVES];
                 let mut acc = 0.040000003 * qy;
                 acc = acc + t1 * 1.0;

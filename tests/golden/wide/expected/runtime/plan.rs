@@ -5,10 +5,11 @@
 #[allow(clippy::all, clippy::pedantic, clippy::indexing_slicing, unused_imports, dead_code)]
 pub mod plan {
     use gantrycomp_runtime::plan::{
-        evaluate, segment, Grid, Interp, Limits, PlanDef, SlaveDef, Source, TableDef, Term,
-        MAX_SLAVES, MAX_TABLES,
+        bilinear, evaluate, periodic_value, segment, time_value, Grid, Input, Interp, Limits,
+        PeriodicDef, PlanDef, PlanError, PlanExt, PlanView, SlaveDef, Source, Table2dDef,
+        TableDef, TemperatureDef, Term, TimeTableDef, MAX_SLAVES, MAX_TABLES,
     };
-    use gantrycomp_runtime::Offsets;
+    use gantrycomp_runtime::{Inputs, Offsets};
 
     /// Number of slave drives (X1, X2, Y, Z).
     pub const SLAVES: usize = 4;
@@ -211,6 +212,38 @@ pub mod plan {
             limits: Limits { max_offset_um: 150.0, max_step_um: 0.25, hysteresis_mm_min: 10.0 },
         };
 
+        static PERIODIC: [PeriodicDef<f64>; 0] = [
+        ];
+
+        static TABLES_2D: [Table2dDef<f64>; 0] = [
+        ];
+
+        static TIME_TABLES: [TimeTableDef<f64>; 0] = [
+        ];
+
+        static TEMPERATURES: [TemperatureDef<f64>; 0] = [
+        ];
+
+        /// The input of each term of `PLAN` (empty: none has one).
+        static INPUTS: [Option<Input<f64>>; 0] = [
+        ];
+
+        /// The plan's format-2 parts (periodic, 2-D and time tables,
+        /// temperature inputs, the terms' inputs); empty for a plan of
+        /// position terms only.
+        pub static EXT: PlanExt<'static, f64> = PlanExt {
+            periodic: &PERIODIC,
+            tables_2d: &TABLES_2D,
+            time_tables: &TIME_TABLES,
+            temperatures: &TEMPERATURES,
+            inputs: &INPUTS,
+        };
+
+        /// The validated view of `PLAN` with `EXT`.
+        pub fn view() -> Result<PlanView<'static, f64>, PlanError> {
+            PlanView::with_ext(PLAN, EXT)
+        }
+
 
         /// Every table's values in one array: one base address for the cycle.
         static TV: [f64; 138] = [4.0285223776223775, 3.63591953125, 3.2456845643939394, 2.857817477054196, 2.4723182692307692, 2.0891869409236596, 1.7084234921328671, 1.3300279228583918, 0.9540002331002332, 0.5803404228583917, 0.20904849213286714, -0.15987555907634043, -0.5264317307692309, -0.8906200229458044, -1.252440435606061, -1.6118929687500003, -1.968977622377623, -0.9665923076923074, -0.5488976689976688, -0.1701340326340326, 0.19161095571095574, 0.5582496503496502, 0.9516944055944053, 0.0008889285159285157, 0.0007891541569541567, 0.0007332045066045065, 0.0007210795648795648, 0.0007527793317793315, 0.0008283038073038069, -2.9588832167832186, -2.9123786828243383, -2.7926706084280313, -2.5990675179150284, -2.330877935606061, -1.9874103858218606, -1.5679733928831587, -1.0718754811106863, -0.4984251748251749, 0.15306900165264414, 0.8832985240020397, 1.6929548679022801, 2.5827295090326343, 3.5533139230723707, 4.605399585700758, 5.7396779725970655, 6.95684055944056, -0.014876373531013343, 2.4069003849547244, 4.6388705252411455, 6.681034479584014, 8.533392680192264, 10.195945559644315, 11.668693550063836, 12.951637083688183, 14.044776592982089, 14.948112510410283, 15.661645267755375, 16.185375297482096, 16.519303032509924, 16.663428904394095, 16.61775334559934, 16.38227678859039, 15.956999665377225, 2.953091387958308, 4.824655296459923, 6.450537852401794, 7.830059755974617, 8.962541714026884, 9.847304440199878, 10.48366865461503, 10.87095508432867, 11.008484463445711, 10.895577532210154, 10.531555038596707, 9.915737736264418, 9.047446386375668, 7.926001757368795, 6.550724623593851, 4.920935767131596, 3.03595597642925, -0.021797902097902, 0.6979737926136362, 1.3216478219696968, 1.8492241859702796, 2.2807028846153843, 2.6160839179050113, 2.8553672858391606, 2.9985529884178317, 3.045641025641025, 2.996631397508741, 2.8515241040209784, 2.6103191451777383, 2.2730165209790205, 1.8396162314248248, 1.310118276515151, 0.6845226562499995, -0.03717062937062954, -1.214546186105272, -3.9821146333451907, -6.257670105014768, -8.028990355342103, -9.283853015631394, -10.010035590767075, -0.006019001766690039, -0.005047197980507151, -0.00405094982429838, -0.003030257054549647, -0.0019851194217703366, -0.0009155366704931261, -0.044304195804195645, 0.055693951231060634, 0.12127935606060597, 0.15176205109994173, 0.14645206876456873, 0.10465944146998829, 0.025694201631701608, -0.0911336183347902, -0.246513986013986, -0.4411368689903846, -0.6756922348484848, -0.9508700511727854, -1.2673602855477855, -1.6258529055579836, -2.0270378787878784, -2.4716051728219695, -2.960244755244755, 0.04083636363636356, -0.651378181818182, -0.9998109090909092, -1.0044618181818183, -0.6653309090909092, 0.01758181818181792, -0.0017282109090909089, -0.0010406472727272726, -0.0003530836363636364, 0.00033447999999999996, 0.001022043636363636, 0.0017096072727272728, ];
@@ -235,6 +268,13 @@ pub mod plan {
             fn direction_dependent(&self) -> bool {
                 false
             }
+            fn temperatures(&self) -> &[TemperatureDef<f64>] {
+                &TEMPERATURES
+            }
+            fn uses_time(&self) -> bool {
+                false
+            }
+            /// Positions only.
             #[inline]
             fn raw_offsets(
                 &self,
@@ -242,8 +282,30 @@ pub mod plan {
                 reverse: [bool; 3],
                 _scratch: &mut [f64; MAX_TABLES],
             ) -> ([f64; MAX_SLAVES], bool) {
-                let [qx, qy, qz] = q;
-                let _ = (qx, qy, qz, reverse);
+                self.offsets_at(&Inputs::new(q, [0.0; 3]), reverse)
+            }
+            #[inline]
+            fn raw_offsets_at(
+                &self,
+                x: &Inputs<f64>,
+                reverse: [bool; 3],
+                _scratch: &mut [f64; MAX_TABLES],
+            ) -> ([f64; MAX_SLAVES], bool) {
+                self.offsets_at(x, reverse)
+            }
+        }
+
+        impl Compiled {
+            /// The cycle's offsets at the machine state `x` (the operations
+            /// of `PlanView::raw_offsets_at`, in the same order).
+            #[inline(always)]
+            fn offsets_at(
+                &self,
+                x: &Inputs<f64>,
+                reverse: [bool; 3],
+            ) -> ([f64; MAX_SLAVES], bool) {
+                let [qx, qy, qz] = x.q_mm;
+                let _ = (qx, qy, qz, reverse, x);
                 let s0 = segment(&PLAN.grids[0], &[], qx);
                 let s1 = segment(&PLAN.grids[1], &[], qy);
                 let out = false | s0.out | s1.out;
@@ -258,6 +320,7 @@ pub mod plan {
                 let t6 = evaluate(&TV[97..109], 6, Interp::Cubic, &s1);
                 let t7 = evaluate(&TV[109..126], 17, Interp::Linear, &s0);
                 let t8 = evaluate(&TV[126..138], 6, Interp::Cubic, &s1);
+                let out = out;
                 let mut r = [0.0; MAX_SLAVES];
                 let mut acc = 0.035 * qy + -0.012 * qz;
                 acc = acc + t3 * 1.0;
@@ -463,6 +526,38 @@ pub mod plan {
             limits: Limits { max_offset_um: 150.0, max_step_um: 0.25, hysteresis_mm_min: 10.0 },
         };
 
+        static PERIODIC: [PeriodicDef<f32>; 0] = [
+        ];
+
+        static TABLES_2D: [Table2dDef<f32>; 0] = [
+        ];
+
+        static TIME_TABLES: [TimeTableDef<f32>; 0] = [
+        ];
+
+        static TEMPERATURES: [TemperatureDef<f32>; 0] = [
+        ];
+
+        /// The input of each term of `PLAN` (empty: none has one).
+        static INPUTS: [Option<Input<f32>>; 0] = [
+        ];
+
+        /// The plan's format-2 parts (periodic, 2-D and time tables,
+        /// temperature inputs, the terms' inputs); empty for a plan of
+        /// position terms only.
+        pub static EXT: PlanExt<'static, f32> = PlanExt {
+            periodic: &PERIODIC,
+            tables_2d: &TABLES_2D,
+            time_tables: &TIME_TABLES,
+            temperatures: &TEMPERATURES,
+            inputs: &INPUTS,
+        };
+
+        /// The validated view of `PLAN` with `EXT`.
+        pub fn view() -> Result<PlanView<'static, f32>, PlanError> {
+            PlanView::with_ext(PLAN, EXT)
+        }
+
 
         /// Every table's values in one array: one base address for the cycle.
         static TV: [f32; 138] = [4.0285225, 3.6359196, 3.2456846, 2.8578174, 2.4723182, 2.089187, 1.7084235, 1.3300279, 0.95400023, 0.58034045, 0.2090485, -0.15987556, -0.52643174, -0.89062, -1.2524405, -1.6118929, -1.9689776, -0.9665923, -0.5488977, -0.17013404, 0.19161096, 0.55824965, 0.9516944, 0.00088892854, 0.00078915415, 0.00073320454, 0.0007210796, 0.0007527793, 0.0008283038, -2.9588833, -2.9123788, -2.7926707, -2.5990674, -2.330878, -1.9874104, -1.5679734, -1.0718755, -0.4984252, 0.153069, 0.8832985, 1.6929549, 2.5827296, 3.553314, 4.6053996, 5.739678, 6.9568405, -0.014876373, 2.4069004, 4.6388707, 6.6810346, 8.533393, 10.195946, 11.668694, 12.951637, 14.044777, 14.9481125, 15.661645, 16.185375, 16.519302, 16.66343, 16.617754, 16.382277, 15.957, 2.9530914, 4.8246555, 6.4505377, 7.8300595, 8.962542, 9.847304, 10.483668, 10.870955, 11.008485, 10.895577, 10.531555, 9.915738, 9.047446, 7.9260015, 6.5507245, 4.9209356, 3.035956, -0.021797903, 0.6979738, 1.3216478, 1.8492242, 2.2807028, 2.6160839, 2.8553672, 2.998553, 3.045641, 2.9966314, 2.851524, 2.6103191, 2.2730165, 1.8396162, 1.3101183, 0.6845226, -0.03717063, -1.2145462, -3.9821146, -6.25767, -8.028991, -9.283853, -10.0100355, -0.006019002, -0.005047198, -0.00405095, -0.003030257, -0.0019851194, -0.00091553666, -0.044304196, 0.05569395, 0.12127936, 0.15176205, 0.14645207, 0.10465944, 0.0256942, -0.09113362, -0.24651399, -0.44113687, -0.67569226, -0.95087004, -1.2673603, -1.625853, -2.0270379, -2.471605, -2.9602447, 0.040836364, -0.65137815, -0.99981093, -1.0044618, -0.6653309, 0.017581819, -0.001728211, -0.0010406473, -0.00035308363, 0.00033448, 0.0010220436, 0.0017096073, ];
@@ -487,6 +582,13 @@ pub mod plan {
             fn direction_dependent(&self) -> bool {
                 false
             }
+            fn temperatures(&self) -> &[TemperatureDef<f32>] {
+                &TEMPERATURES
+            }
+            fn uses_time(&self) -> bool {
+                false
+            }
+            /// Positions only.
             #[inline]
             fn raw_offsets(
                 &self,
@@ -494,8 +596,30 @@ pub mod plan {
                 reverse: [bool; 3],
                 _scratch: &mut [f32; MAX_TABLES],
             ) -> ([f32; MAX_SLAVES], bool) {
-                let [qx, qy, qz] = q;
-                let _ = (qx, qy, qz, reverse);
+                self.offsets_at(&Inputs::new(q, [0.0; 3]), reverse)
+            }
+            #[inline]
+            fn raw_offsets_at(
+                &self,
+                x: &Inputs<f32>,
+                reverse: [bool; 3],
+                _scratch: &mut [f32; MAX_TABLES],
+            ) -> ([f32; MAX_SLAVES], bool) {
+                self.offsets_at(x, reverse)
+            }
+        }
+
+        impl Compiled {
+            /// The cycle's offsets at the machine state `x` (the operations
+            /// of `PlanView::raw_offsets_at`, in the same order).
+            #[inline(always)]
+            fn offsets_at(
+                &self,
+                x: &Inputs<f32>,
+                reverse: [bool; 3],
+            ) -> ([f32; MAX_SLAVES], bool) {
+                let [qx, qy, qz] = x.q_mm;
+                let _ = (qx, qy, qz, reverse, x);
                 let s0 = segment(&PLAN.grids[0], &[], qx);
                 let s1 = segment(&PLAN.grids[1], &[], qy);
                 let out = false | s0.out | s1.out;
@@ -510,6 +634,7 @@ pub mod plan {
                 let t6 = evaluate(&TV[97..109], 6, Interp::Cubic, &s1);
                 let t7 = evaluate(&TV[109..126], 17, Interp::Linear, &s0);
                 let t8 = evaluate(&TV[126..138], 6, Interp::Cubic, &s1);
+                let out = out;
                 let mut r = [0.0; MAX_SLAVES];
                 let mut acc = 0.035 * qy + -0.012 * qz;
                 acc = acc + t3 * 1.0;
