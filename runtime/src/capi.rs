@@ -7,9 +7,9 @@
 //! active plan view points into it. The functions are not reentrant; call
 //! them from one context (the control task), or guard them.
 
+use crate::engine::Inputs;
 use crate::engine::{Engine, RuntimeError};
 use crate::image::{ImageError, PlanBuf};
-use crate::engine::Inputs;
 use crate::plan::{PlanView, AXES, MAX_SLAVES, MAX_TEMPERATURES};
 use core::mem::MaybeUninit;
 

@@ -4,8 +4,13 @@
 //! Structured Text (see the generator's `plan` module):
 //!
 //! ```text
-//! offset_um[s] = Σ_terms v(term) · (a + b · q[axis])      then clamp and slew
-//! v(term)      = linear interpolation of a table at q[table master], or a constant
+//! offset_um[s] = Σ_terms v(term) · (a + b · q[axis]) · x(term)   then clamp and slew
+//! v(term)      = interpolation of a table at q[table master], or a constant;
+//!                (format 2) a periodic table at q modulo its lead, a 2-D table
+//!                at (q[a], q[b]) (bilinear), a table over the time since power-on
+//! x(term)      = 1, or (format 2) a commanded master velocity (mm/min) or a
+//!                temperature minus its reference (K); an invalid temperature
+//!                or time holds the last valid one (Status::INPUT_HELD)
 //! command_mm   = q[master(s)] + offset_um[s] · 10⁻³
 //! ```
 //!
@@ -192,13 +197,42 @@ fn sum_times_zero<'a>(mut xs: impl Iterator<Item = &'a f32>) -> f32 {
 /// (|offset terms| ≤ 250 µm, 25 terms) this is below 0.01 µm — ten times
 /// smaller than the interpolation bound and 100 times smaller than the
 /// 0.1 µm of the optical scale.
+///
+/// The format-2 parts add (both paths, `ε` the path's unit roundoff):
+///
+/// | part | bound |
+/// | --- | --- |
+/// | periodic table | the plan's `interp_bound` + argument `3ε·\|q − origin\|·\|slope\|` (the phase `w = (q − origin)·len/lead` in segments; the segment index is exact below [`plan::PERIODIC_MAX_SEGMENTS`]) |
+/// | 2-D table | the plan's `interp_bound` + argument `3ε·\|u\|·h·\|slope\|` per axis, as a 1-D table |
+/// | time table | the plan's `interp_bound` + argument `3ε·t_on·\|slope\|` |
+/// | input `x − r` | `2ε·(\|x\| + \|r\|)` times the term's value × lever ([`bounds::input_rounding_um`]): the reading and the reference rounded, and the difference |
+///
+/// all within [`bounds::rounding_um`] for the products and sums.
 pub mod bounds {
-    /// Bound (µm) on |f32 offset − f64 offset| for one slave, given the
-    /// sum of its terms' magnitudes `sum_abs_terms_um`, its number of terms,
-    /// and the largest `|u|·h·|slope|` of its tables (µm, the argument part).
-    pub fn f32_rounding_um(sum_abs_terms_um: f64, terms: usize, argument_um: f64) -> f64 {
-        let eps = f32::EPSILON as f64 / 2.0;
+    /// Bound (µm) on |offset in a path of unit roundoff `eps` − exact
+    /// arithmetic| for one slave, given the sum of its terms' magnitudes
+    /// `sum_abs_terms_um`, its number of terms, and the largest
+    /// `|u|·h·|slope|` of its tables (µm, the argument part).
+    pub fn rounding_um(eps: f64, sum_abs_terms_um: f64, terms: usize, argument_um: f64) -> f64 {
         (terms as f64 + 12.0) * eps * sum_abs_terms_um + 3.0 * eps * argument_um
+    }
+
+    /// [`rounding_um`] of the f32 path (`ε = 2⁻²⁴`).
+    pub fn f32_rounding_um(sum_abs_terms_um: f64, terms: usize, argument_um: f64) -> f64 {
+        rounding_um(
+            f32::EPSILON as f64 / 2.0,
+            sum_abs_terms_um,
+            terms,
+            argument_um,
+        )
+    }
+
+    /// Bound (µm) of the rounding of a term's input `x − r` in a path of
+    /// unit roundoff `eps`: `2ε·(|x| + |r|)` (the reading and the reference
+    /// rounded to the path, and their difference) times `value_um_per_unit`,
+    /// the magnitude of the term's value × lever per unit of input.
+    pub fn input_rounding_um(eps: f64, value_um_per_unit: f64, x_abs: f64, r_abs: f64) -> f64 {
+        2.0 * eps * value_um_per_unit * (x_abs + r_abs)
     }
 }
 

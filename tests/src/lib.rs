@@ -19,6 +19,14 @@ pub mod wide {
     include!("../golden/wide/expected/runtime/plan.rs");
 }
 
+/// The generated Rust plan of [`effects_plan`] (the built-in machine with
+/// a term of every format-2 kind), committed; the test
+/// `effects_statics_are_fresh` (`tests/tests/effects_statics.rs`) checks it,
+/// and `GANTRYCOMP_BLESS=1` rewrites it.
+pub mod effects {
+    include!("effects_plan.rs");
+}
+
 pub mod controllers;
 
 pub mod diag_data;
@@ -216,4 +224,73 @@ pub fn random_plan(seed: u64) -> (Machine, ErrorModel, CompensationPlan) {
     let model = ErrorModel::fit(&m, &machine).expect("random measurements fit");
     let plan = build_plan(&model, &machine).expect("random plan builds");
     (machine, model, plan)
+}
+
+/// The built-in machine's plan with the terms of every effect kind that
+/// needs a format-2 part: servo lag on X1 and X2 (velocity terms), thermal
+/// growth of X1 with its own sensor and of Y with the machine's
+/// (temperature terms, two inputs), a warm-up on Z (a time table), a screw
+/// pitch error on Y (a cubic periodic table) and a crossbeam sag (a 2-D
+/// table on Z). The parameters are of the size `diagnose` finds on the
+/// paper's machine (built once).
+pub fn effects_plan() -> &'static CompensationPlan {
+    use gantrycomp::effects::file::{Compensation, Sensor};
+    use gantrycomp::effects::{Drive, SagShape};
+    use gantrycomp::plan::{build_plan_with, EffectSet};
+    static P: OnceLock<CompensationPlan> = OnceLock::new();
+    P.get_or_init(|| {
+        let effects = [
+            Compensation::ServoLag {
+                drive: Drive::X1,
+                um_per_m_min: 4.9,
+                reference_feed_mm_min: 2000.0,
+            },
+            Compensation::ServoLag {
+                drive: Drive::X2,
+                um_per_m_min: 6.0,
+                reference_feed_mm_min: 2000.0,
+            },
+            Compensation::ThermalTemperature {
+                drive: Drive::X1,
+                um_per_m_per_k: 11.5,
+                reference_c: 20.0,
+                position_ref_mm: 0.0,
+                sensor: Sensor::Drive(Drive::X1),
+            },
+            Compensation::ThermalTemperature {
+                drive: Drive::Y,
+                um_per_m_per_k: 10.0,
+                reference_c: 20.0,
+                position_ref_mm: 500.0,
+                sensor: Sensor::Machine,
+            },
+            Compensation::ThermalWarmup {
+                drive: Drive::Z,
+                um_per_m: 40.0,
+                tau_s: 1800.0,
+                position_ref_mm: 0.0,
+            },
+            Compensation::Pitch {
+                drive: Drive::Y,
+                amplitude_um: 1.5,
+                lead_mm: 10.0,
+                phase_rad: 0.4,
+                points_per_lead: 8,
+            },
+            Compensation::Sag {
+                sag_um: 6.0,
+                y0_mm: 0.0,
+                span_mm: 1000.0,
+                shape: SagShape::PointLoad,
+                reference_y_mm: None,
+                sag_at_x_end_um: Some(4.0),
+            },
+        ];
+        let b = builtin();
+        let set = EffectSet {
+            effects: &effects,
+            temperature_range_c: gantrycomp::effects::file::DEFAULT_TEMPERATURE_RANGE_C,
+        };
+        build_plan_with(&b.model, &b.machine, &set).expect("the effects plan builds")
+    })
 }

@@ -296,10 +296,8 @@ fn program<T: rt::Real>(p: &Program<T>, fmt: &dyn Fn(T) -> String) -> RustProgra
                                 InputFactor::Temperature {
                                     sensor,
                                     reference_c,
-                                } => parts.push(format!(
-                                    "(x.temp_c[{sensor}] - {})",
-                                    fmt(reference_c)
-                                )),
+                                } => parts
+                                    .push(format!("(x.temp_c[{sensor}] - {})", fmt(reference_c))),
                             }
                             parts.join(" * ")
                         })

@@ -431,7 +431,8 @@ fn terms_and_slaves(
                     sensor,
                     reference_c,
                 }) => Some(rt::Input::Temperature {
-                    sensor: u8::try_from(*sensor).map_err(|_| LoweringError::TooMany("temperatures"))?,
+                    sensor: u8::try_from(*sensor)
+                        .map_err(|_| LoweringError::TooMany("temperatures"))?,
                     reference_c: *reference_c,
                 }),
             };
