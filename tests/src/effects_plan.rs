@@ -1687,7 +1687,7 @@ pub mod plan {
                 let t8 = evaluate(&TV[930..1031], 101, Interp::Linear, &s1);
                 let (p0, p0_out) = periodic_value(&PERIODIC[0], &TV[1031..1049], qy);
                 let (d0, d0_out) = bilinear(&TABLES_2D[0], &TV[1049..1251], qx, qy);
-                let (w0, w0_out) = (time_value(&TIME_TABLES[0], &TV[1251..1437], x.t_on_s), false);
+                let w0 = time_value(&TIME_TABLES[0], &TV[1251..1437], x.t_on_s);
                 let out = out | p0_out | d0_out;
                 let mut r = [0.0; MAX_SLAVES];
                 let mut acc = 0.08460000000000001 * qy + 0.027299999999999998 * qz;
@@ -3375,7 +3375,7 @@ pub mod plan {
                 let t8 = evaluate(&TV[930..1031], 101, Interp::Linear, &s1);
                 let (p0, p0_out) = periodic_value(&PERIODIC[0], &TV[1031..1049], qy);
                 let (d0, d0_out) = bilinear(&TABLES_2D[0], &TV[1049..1251], qx, qy);
-                let (w0, w0_out) = (time_value(&TIME_TABLES[0], &TV[1251..1437], x.t_on_s), false);
+                let w0 = time_value(&TIME_TABLES[0], &TV[1251..1437], x.t_on_s);
                 let out = out | p0_out | d0_out;
                 let mut r = [0.0; MAX_SLAVES];
                 let mut acc = 0.0846 * qy + 0.0273 * qz;

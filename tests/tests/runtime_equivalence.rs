@@ -219,3 +219,302 @@ proptest! {
         }
     }
 }
+
+// ---- format 2: periodic, 2-D and time tables, velocity and temperature inputs ----
+
+use gantrycomp::lower::RuntimePlanF32;
+use gantrycomp::plan::{Input, PlanInputs, Source, Term};
+use gantrycomp_runtime::{bounds, Inputs, Offsets};
+
+/// Unit roundoff of the f64 and the f32 path.
+const EPS64: f64 = f64::EPSILON / 2.0;
+const EPS32: f64 = f32::EPSILON as f64 / 2.0;
+
+/// Largest |slope| between neighbouring values (value units per grid step
+/// `h`), divided by `h`.
+fn steepest(values: &[f64], h: f64) -> f64 {
+    values
+        .windows(2)
+        .map(|w| ((w[1] - w[0]) / h).abs())
+        .fold(0.0, f64::max)
+}
+
+/// |gain · lever · input| of a term at `x`: what its table value is multiplied by.
+fn multiplier(t: &Term, x: &PlanInputs) -> f64 {
+    let lever = t.lever.as_ref().map_or(1.0, |l| {
+        1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| x.q_mm[a.index()]))
+    });
+    let input = match &t.input {
+        None => 1.0,
+        Some(Input::Velocity { axis }) => 1e-3 * x.v_mm_min[axis.index()],
+        Some(Input::Temperature {
+            sensor,
+            reference_c,
+        }) => x.temp_c[*sensor] - reference_c,
+    };
+    (t.gain * lever * input).abs()
+}
+
+/// The derived rounding bound (µm) of slave `s` of `plan` at `x` on a path
+/// of unit roundoff `eps`: `runtime::bounds::rounding_um` with the
+/// argument part of every table term (its steepest slope times its
+/// argument, times what multiplies it) and `bounds::input_rounding_um` of
+/// every input.
+fn path_bound(plan: &CompensationPlan, s: &gantrycomp::plan::Slave, x: &PlanInputs, eps: f64) -> f64 {
+    let terms: Vec<f64> = s.terms.iter().map(|t| plan.term_um_at(t, x)).collect();
+    let sum_abs = terms.iter().map(|v| v.abs()).sum::<f64>() + terms.iter().sum::<f64>().abs();
+    let mut argument = 0.0;
+    let mut inputs = 0.0;
+    for t in &s.terms {
+        let m = multiplier(t, x);
+        let arg = match &t.source {
+            Source::Constant { .. } => 0.0,
+            Source::Table { table } => {
+                let tab = &plan.tables[*table];
+                let slope = std::iter::once(&tab.values)
+                    .chain(tab.reverse.iter().map(|r| &r.values))
+                    .map(|v| steepest(v, tab.spacing_mm))
+                    .fold(0.0, f64::max);
+                (x.q_mm[tab.master.index()] - tab.start_mm).abs() * slope
+            }
+            Source::Periodic { table } => {
+                let p = &plan.periodic_tables[*table];
+                let h = p.lead_mm / p.values.len() as f64;
+                let mut closed = p.values.clone();
+                closed.push(p.values[0]);
+                let slope = steepest(&closed, h).max(p.slopes.iter().fold(0.0, |a, d| a.max(d.abs())));
+                (x.q_mm[p.master.index()] - p.origin_mm).abs() * slope
+            }
+            Source::Table2d { table } => {
+                let d = &plan.tables_2d[*table];
+                let (n0, n1) = (d.len[0], d.len[1]);
+                let along0: Vec<f64> = (0..n1)
+                    .map(|j| steepest(&d.values[j * n0..(j + 1) * n0], d.spacing_mm[0]))
+                    .collect();
+                let along1: Vec<f64> = (0..n0)
+                    .map(|i| {
+                        let col: Vec<f64> = (0..n1).map(|j| d.values[i + j * n0]).collect();
+                        steepest(&col, d.spacing_mm[1])
+                    })
+                    .collect();
+                let s0 = along0.iter().fold(0.0f64, |a, &b| a.max(b));
+                let s1 = along1.iter().fold(0.0f64, |a, &b| a.max(b));
+                (x.q_mm[d.masters[0].index()] - d.start_mm[0]).abs() * s0
+                    + (x.q_mm[d.masters[1].index()] - d.start_mm[1]).abs() * s1
+            }
+            Source::TimeTable { table } => {
+                let w = &plan.time_tables[*table];
+                x.t_on_s.abs() * steepest(&w.values, w.spacing_s)
+            }
+        };
+        argument += arg * m;
+        // |value × gain × lever| per unit of input.
+        let lever = t.lever.as_ref().map_or(1.0, |l| {
+            1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| x.q_mm[a.index()]))
+        });
+        let value_lever = (source_value(plan, t, x) * t.gain * lever).abs();
+        inputs += match &t.input {
+            None => 0.0,
+            Some(Input::Velocity { axis }) => {
+                bounds::input_rounding_um(eps, value_lever * 1e-3, x.v_mm_min[axis.index()].abs(), 0.0)
+            }
+            Some(Input::Temperature {
+                sensor,
+                reference_c,
+            }) => bounds::input_rounding_um(eps, value_lever, x.temp_c[*sensor].abs(), reference_c.abs()),
+        };
+    }
+    bounds::rounding_um(eps, sum_abs, s.terms.len(), argument) + inputs
+}
+
+/// The value of a term's source (before gain, lever and input) at `x`.
+fn source_value(plan: &CompensationPlan, t: &Term, x: &PlanInputs) -> f64 {
+    let bare = Term {
+        gain: 1.0,
+        lever: None,
+        input: None,
+        ..t.clone()
+    };
+    plan.term_um_at(&bare, x)
+}
+
+/// A machine state for the runtime and for the reference.
+fn states(
+    q: [f64; 3],
+    v: [f64; 3],
+    temp: [f64; 2],
+    t_on: f64,
+    rev: [bool; 3],
+) -> (Inputs<f64>, PlanInputs) {
+    let temp_c = [temp[0], temp[1], 0.0, 0.0];
+    (
+        Inputs::new(q, v).with_temperatures(temp_c).with_time_on(t_on),
+        PlanInputs {
+            q_mm: q,
+            v_mm_min: v,
+            reverse: rev,
+            temp_c,
+            t_on_s: t_on,
+        },
+    )
+}
+
+fn inputs32(x: &Inputs<f64>) -> Inputs<f32> {
+    Inputs::new(x.q_mm.map(|v| v as f32), x.v_mm_min.map(|v| v as f32))
+        .with_temperatures(x.temp_c.map(|v| v as f32))
+        .with_time_on(x.t_on_s as f32)
+}
+
+#[test]
+fn the_effects_plan_has_every_format_2_part() {
+    let p = gantrycomp_tests::effects_plan();
+    assert_eq!(p.format_version, 2);
+    assert_eq!(p.periodic_tables.len(), 1);
+    assert_eq!(p.tables_2d.len(), 1);
+    assert_eq!(p.time_tables.len(), 1);
+    assert_eq!(p.temperatures.len(), 2);
+    let inputs: Vec<&Input> = p.slaves.iter().flat_map(|s| &s.terms).filter_map(|t| t.input.as_ref()).collect();
+    assert!(inputs.iter().any(|i| matches!(i, Input::Velocity { .. })));
+    assert!(inputs.iter().any(|i| matches!(i, Input::Temperature { .. })));
+    assert!(p.direction_dependent(), "servo lag's ±B0 gives reverse tables");
+    // The committed statics are of this plan.
+    let rp = RuntimePlan::from_plan(p).unwrap();
+    assert_eq!(rp.values.as_slice(), gantrycomp_tests::effects::plan::f64_path::PLAN.values);
+    assert!(rp.check_card().is_ok(), "an axis card loads it");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(1000))]
+    /// The effects plan at random machine states: the generic engine, the
+    /// generated straight-line code, the image and the generated statics
+    /// agree bit for bit on each path, and both paths are within their
+    /// derived rounding bounds of the plan's reference `offset_um_at`.
+    #[test]
+    fn format_2_terms_agree_on_every_path_and_with_the_reference(
+        x in -50.0f64..2050.0, y in -50.0f64..1050.0, z in -2.0f64..32.0,
+        v in proptest::array::uniform3(-6000.0f64..6000.0),
+        temp in proptest::array::uniform2(5.0f64..45.0),
+        t_on in 0.0f64..20000.0,
+        rev in proptest::array::uniform3(any::<bool>()),
+    ) {
+        use gantrycomp_tests::effects::plan as fx;
+        let plan = gantrycomp_tests::effects_plan();
+        let (xs, pi) = states([x, y, z], v, temp, t_on, rev);
+        let rp = RuntimePlan::from_plan(plan).unwrap();
+        let view = rp.view().unwrap();
+        let mut scratch = [0.0; gantrycomp_runtime::plan::MAX_TABLES];
+        let generic = view.raw_offsets_at(&xs, rev, &mut scratch).0;
+        let statics = fx::f64_path::view().unwrap().raw_offsets_at(&xs, rev, &mut scratch).0;
+        let compiled = fx::f64_path::Compiled.raw_offsets_at(&xs, rev, &mut scratch).0;
+        let image = rp.image().unwrap();
+        let mut buf = Box::new(PlanBuf::<f64, 16, 64, 2048>::new());
+        let from_image = buf.load(&image).unwrap().raw_offsets_at(&xs, rev, &mut scratch).0;
+        prop_assert_eq!(generic, statics);
+        prop_assert_eq!(generic, compiled);
+        prop_assert_eq!(generic, from_image);
+        let x32 = inputs32(&xs);
+        let mut s32 = [0.0f32; gantrycomp_runtime::plan::MAX_TABLES];
+        let g32 = fx::f32_path::view().unwrap().raw_offsets_at(&x32, rev, &mut s32).0;
+        let c32 = fx::f32_path::Compiled.raw_offsets_at(&x32, rev, &mut s32).0;
+        let mut buf32 = Box::new(PlanBuf::<f32, 16, 64, 2048>::new());
+        let i32_ = buf32.load(&image).unwrap().raw_offsets_at(&x32, rev, &mut s32).0;
+        prop_assert_eq!(g32, c32);
+        prop_assert_eq!(g32, i32_);
+        for (k, s) in plan.slaves.iter().enumerate() {
+            let want = plan.offset_um_at(s, &pi);
+            let b64 = path_bound(plan, s, &pi, EPS64);
+            prop_assert!((generic[k] - want).abs() <= b64, "f64 {}: {} vs {want} (bound {b64})", s.name, generic[k]);
+            let b32 = path_bound(plan, s, &pi, EPS32);
+            prop_assert!((g32[k] as f64 - want).abs() <= b32, "f32 {}: {} vs {want} (bound {b32})", s.name, g32[k]);
+        }
+    }
+}
+
+#[test]
+fn the_engine_holds_invalid_temperatures_and_times_as_the_reference_says() {
+    let plan = gantrycomp_tests::effects_plan();
+    let rp = RuntimePlan::from_plan(plan).unwrap();
+    let mut d = rp.def();
+    d.limits.max_step_um = 1e9;
+    let mut e = Engine::new(gantrycomp_runtime::PlanView::with_ext(d, rp.ext()).unwrap());
+    let q = [1500.0, 800.0, 25.0];
+    let v = [3000.0, 0.0, 0.0];
+    let check = |o: &gantrycomp_runtime::Output<f64>, temp: [f64; 2], t_on: f64, held: bool| {
+        let (_, pi) = states(q, v, temp, t_on, [false; 3]);
+        for (k, s) in plan.slaves.iter().enumerate() {
+            let want = plan.offset_um_at(s, &pi).clamp(-plan.limits.max_offset_um, plan.limits.max_offset_um);
+            let b = path_bound(plan, s, &pi, EPS64);
+            assert!((o.offsets_um[k] - want).abs() <= b, "{}: {} vs {want}", s.name, o.offsets_um[k]);
+        }
+        assert_eq!(o.status.has(gantrycomp_runtime::Status::INPUT_HELD), held);
+        assert_eq!(o.error, None);
+    };
+    // No reading: the initial temperatures (20 °C, the terms' reference) and t_on = 0.
+    let o = e.cycle(q, v);
+    check(&o, [20.0, 20.0], 0.0, true);
+    let o = e.cycle_with(&states(q, v, [31.0, 27.5], 900.0, [false; 3]).0);
+    check(&o, [31.0, 27.5], 900.0, false);
+    // The X1 sensor fails, then reads out of range; the time jumps back.
+    for bad in [f64::NAN, 75.0, -3.0] {
+        let o = e.cycle_with(&states(q, v, [bad, 28.0], 950.0, [false; 3]).0);
+        check(&o, [31.0, 28.0], 950.0, true);
+    }
+    let o = e.cycle_with(&states(q, v, [32.0, 28.0], -1.0, [false; 3]).0);
+    check(&o, [32.0, 28.0], 950.0, true);
+    // The velocity terms change sign with the velocity.
+    let x = states(q, [-3000.0, 0.0, 0.0], [32.0, 28.0], 1000.0, [false; 3]).0;
+    let back = e.cycle_with(&x);
+    let (_, pi) = states(q, [-3000.0, 0.0, 0.0], [32.0, 28.0], 1000.0, [true, false, false]);
+    let s = &plan.slaves[0];
+    assert!((back.offsets_um[0] - plan.offset_um_at(s, &pi)).abs() <= path_bound(plan, s, &pi, EPS64));
+}
+
+#[test]
+fn format_1_plan_and_image_stay_readable() {
+    // A plan.json and plan.bin written by the format-1 gantrycomp (copies
+    // of the built-in machine's out/ before format 2).
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/format1");
+    let json = std::fs::read_to_string(dir.join("plan.json")).unwrap();
+    assert!(json.contains("\"format_version\": 1"));
+    let old: CompensationPlan = serde_json::from_str(&json).unwrap();
+    let image = std::fs::read(dir.join("plan.bin")).unwrap();
+    assert_eq!(&image[4..6], &1u16.to_le_bytes());
+    let fresh = builtin_plan();
+    assert_eq!(old.tables, fresh.tables, "the format-1 tables read as today's");
+    assert_eq!(old.slaves, fresh.slaves);
+    let rp = RuntimePlan::from_plan(&old).unwrap();
+    let mut buf = Box::new(PlanBuf::<f64, 16, 64, 2048>::new());
+    let from_image = buf.load(&image).unwrap();
+    let mut buf32 = Box::new(PlanBuf::<f32, 16, 64, 2048>::new());
+    let from_image32 = buf32.load(&image).unwrap();
+    let view = rp.view().unwrap();
+    let r32 = RuntimePlanF32::new(&rp);
+    let view32 = r32.view(&rp).unwrap();
+    let mut scratch = [0.0; gantrycomp_runtime::plan::MAX_TABLES];
+    let mut s32 = [0.0f32; gantrycomp_runtime::plan::MAX_TABLES];
+    for q in gantrycomp::lower::test_positions(&old) {
+        let a = view.raw_offsets(q, [false; 3], &mut scratch);
+        let b = from_image.raw_offsets(q, [false; 3], &mut scratch);
+        assert_eq!(a, b, "at {q:?}");
+        let q32 = q.map(|v| v as f32);
+        assert_eq!(view32.raw_offsets(q32, [false; 3], &mut s32), from_image32.raw_offsets(q32, [false; 3], &mut s32));
+        for (k, s) in old.slaves.iter().enumerate() {
+            let want = old.offset_um(s, q);
+            assert!((a.0[k] - want).abs() <= 1e-9);
+        }
+    }
+    // eval reads the format-1 plan.json.
+    let tmp = std::env::temp_dir().join(format!("gc-format1-{}.csv", std::process::id()));
+    std::fs::write(&tmp, "x_mm,y_mm,z_mm\n1000,500,15\n").unwrap();
+    let ev = gantrycomp::app::eval::eval(&gantrycomp::app::eval::EvalRequest {
+        plan: &dir.join("plan.json"),
+        positions: &tmp,
+        path: gantrycomp::app::eval::NumberPath::F64,
+        sequence: false,
+    })
+    .unwrap();
+    let _ = std::fs::remove_file(&tmp);
+    for (k, s) in old.slaves.iter().enumerate() {
+        assert!((ev.rows[0].offsets_um[k] - old.offset_um(s, [1000.0, 500.0, 15.0])).abs() <= 1e-9);
+    }
+}

@@ -214,7 +214,7 @@ fn program<T: rt::Real>(p: &Program<T>, fmt: &dyn Fn(T) -> String) -> RustProgra
         ext_evals.push(RustExtEval {
             name: format!("w{}", e.index),
             call: format!(
-                "(time_value(&TIME_TABLES[{}], &TV[{}..{}], x.t_on_s), false)",
+                "time_value(&TIME_TABLES[{}], &TV[{}..{}], x.t_on_s)",
                 e.index, e.range.start, e.range.end
             ),
             flags: false,

@@ -158,21 +158,16 @@ pub mod plan {
             limits: Limits { max_offset_um: 250.0, max_step_um: 0.5, hysteresis_mm_min: 10.0 },
         };
 
-        static PERIODIC: [PeriodicDef<f64>; 0] = [
-        ];
+        static PERIODIC: [PeriodicDef<f64>; 0] = [];
 
-        static TABLES_2D: [Table2dDef<f64>; 0] = [
-        ];
+        static TABLES_2D: [Table2dDef<f64>; 0] = [];
 
-        static TIME_TABLES: [TimeTableDef<f64>; 0] = [
-        ];
+        static TIME_TABLES: [TimeTableDef<f64>; 0] = [];
 
-        static TEMPERATURES: [TemperatureDef<f64>; 0] = [
-        ];
+        static TEMPERATURES: [TemperatureDef<f64>; 0] = [];
 
         /// The input of each term of `PLAN` (empty: none has one).
-        static INPUTS: [Option<Input<f64>>; 0] = [
-        ];
+        static INPUTS: [Option<Input<f64>>; 0] = [];
 
         /// The plan's format-2 parts (periodic, 2-D and time tables,
         /// temperature inputs, the terms' inputs); empty for a plan of
@@ -422,21 +417,16 @@ pub mod plan {
             limits: Limits { max_offset_um: 250.0, max_step_um: 0.5, hysteresis_mm_min: 10.0 },
         };
 
-        static PERIODIC: [PeriodicDef<f32>; 0] = [
-        ];
+        static PERIODIC: [PeriodicDef<f32>; 0] = [];
 
-        static TABLES_2D: [Table2dDef<f32>; 0] = [
-        ];
+        static TABLES_2D: [Table2dDef<f32>; 0] = [];
 
-        static TIME_TABLES: [TimeTableDef<f32>; 0] = [
-        ];
+        static TIME_TABLES: [TimeTableDef<f32>; 0] = [];
 
-        static TEMPERATURES: [TemperatureDef<f32>; 0] = [
-        ];
+        static TEMPERATURES: [TemperatureDef<f32>; 0] = [];
 
         /// The input of each term of `PLAN` (empty: none has one).
-        static INPUTS: [Option<Input<f32>>; 0] = [
-        ];
+        static INPUTS: [Option<Input<f32>>; 0] = [];
 
         /// The plan's format-2 parts (periodic, 2-D and time tables,
         /// temperature inputs, the terms' inputs); empty for a plan of
