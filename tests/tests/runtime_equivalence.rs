@@ -518,3 +518,112 @@ fn format_1_plan_and_image_stay_readable() {
         assert!((ev.rows[0].offsets_um[k] - old.offset_um(s, [1000.0, 500.0, 15.0])).abs() <= 1e-9);
     }
 }
+
+/// A plan of the built-in machine with random effect parameters: servo
+/// lag on a random drive, a thermal growth with its own or the machine's
+/// sensor, a warm-up, a pitch error of random lead and points per lead
+/// (linear or cubic by the machine's interpolation), a sag.
+#[allow(clippy::too_many_arguments)]
+fn random_effects_plan(
+    k_um_per_m_min: f64,
+    lag_drive: usize,
+    alpha: f64,
+    own_sensor: bool,
+    tau_s: f64,
+    lead_mm: f64,
+    points: u32,
+    sag_um: f64,
+) -> CompensationPlan {
+    use gantrycomp::effects::file::{Compensation, Sensor};
+    use gantrycomp::effects::{Drive, SagShape};
+    use gantrycomp::plan::{build_plan_with, EffectSet};
+    let drives = [Drive::X1, Drive::X2, Drive::Y, Drive::Z];
+    let lag = drives[lag_drive % 4];
+    let effects = [
+        Compensation::ServoLag {
+            drive: lag,
+            um_per_m_min: k_um_per_m_min,
+            reference_feed_mm_min: 2000.0,
+        },
+        Compensation::ThermalTemperature {
+            drive: Drive::X2,
+            um_per_m_per_k: alpha,
+            reference_c: 21.0,
+            position_ref_mm: 300.0,
+            sensor: if own_sensor { Sensor::Drive(Drive::X2) } else { Sensor::Machine },
+        },
+        Compensation::ThermalWarmup {
+            drive: Drive::Y,
+            um_per_m: 30.0,
+            tau_s,
+            position_ref_mm: 0.0,
+        },
+        Compensation::Pitch {
+            drive: Drive::X1,
+            amplitude_um: 2.0,
+            lead_mm,
+            phase_rad: 1.1,
+            points_per_lead: points,
+        },
+        Compensation::Sag {
+            sag_um,
+            y0_mm: 0.0,
+            span_mm: 1000.0,
+            shape: SagShape::Parabola,
+            reference_y_mm: Some(500.0),
+            sag_at_x_end_um: None,
+        },
+    ];
+    let b = gantrycomp_tests::builtin();
+    let set = EffectSet {
+        effects: &effects,
+        temperature_range_c: [-10.0, 70.0],
+    };
+    build_plan_with(&b.model, &b.machine, &set).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(256))]
+    /// Random plans with every format-2 term, each at random machine
+    /// states: the generic engine and its image agree bit for bit, and the
+    /// f64 and f32 paths are within their derived bounds of the reference.
+    #[test]
+    fn random_format_2_plans_agree_with_the_reference(
+        k in 0.5f64..12.0, lag_drive in 0usize..4, alpha in -5.0f64..25.0, own_sensor in any::<bool>(),
+        tau_s in 60.0f64..7200.0, lead_mm in 2.0f64..40.0, points in 3u32..16, sag_um in -20.0f64..20.0,
+        states_in in proptest::collection::vec((
+            proptest::array::uniform3(-0.05f64..1.05),
+            proptest::array::uniform3(-8000.0f64..8000.0),
+            proptest::array::uniform2(-10.0f64..70.0),
+            0.0f64..50000.0,
+            proptest::array::uniform3(any::<bool>()),
+        ), 8),
+    ) {
+        let plan = random_effects_plan(k, lag_drive, alpha, own_sensor, tau_s, lead_mm, points, sag_um);
+        prop_assert!(!plan.periodic_tables.is_empty() && !plan.tables_2d.is_empty() && !plan.time_tables.is_empty());
+        let rp = RuntimePlan::from_plan(&plan).unwrap();
+        let view = rp.view().unwrap();
+        let r32 = RuntimePlanF32::new(&rp);
+        let view32 = r32.view(&rp).unwrap();
+        let image = rp.image().unwrap();
+        let mut buf = Box::new(PlanBuf::<f64, 16, 64, 2048>::new());
+        let from_image = buf.load(&image).unwrap();
+        let strokes = [2000.0, 1000.0, 30.0];
+        let mut scratch = [0.0; gantrycomp_runtime::plan::MAX_TABLES];
+        let mut s32 = [0.0f32; gantrycomp_runtime::plan::MAX_TABLES];
+        for (f, v, temp, t_on, rev) in states_in {
+            let q = [f[0] * strokes[0], f[1] * strokes[1], f[2] * strokes[2]];
+            let (xs, pi) = states(q, v, temp, t_on, rev);
+            let g = view.raw_offsets_at(&xs, rev, &mut scratch).0;
+            prop_assert_eq!(g, from_image.raw_offsets_at(&xs, rev, &mut scratch).0);
+            let g32 = view32.raw_offsets_at(&inputs32(&xs), rev, &mut s32).0;
+            for (k, s) in plan.slaves.iter().enumerate() {
+                let want = plan.offset_um_at(s, &pi);
+                let b64 = path_bound(&plan, s, &pi, EPS64);
+                prop_assert!((g[k] - want).abs() <= b64, "f64 {}: {} vs {want} (bound {b64})", s.name, g[k]);
+                let b32 = path_bound(&plan, s, &pi, EPS32);
+                prop_assert!((g32[k] as f64 - want).abs() <= b32, "f32 {}: {} vs {want} (bound {b32})", s.name, g32[k]);
+            }
+        }
+    }
+}
