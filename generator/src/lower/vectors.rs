@@ -104,9 +104,35 @@ impl TestVectors {
     }
 }
 
-/// The steepest table of the plan, µm per mm (µrad per mm for angle tables).
+/// The steepest table of the plan, µm per mm (µrad per mm for angle
+/// tables): position tables, periodic tables (between neighbours, the last
+/// to the first, and their Hermite slopes) and 2-D tables along each axis.
+/// (At the vectors' state, power-on, the time tables' argument is 0.)
 fn max_slope_um_per_mm(plan: &CompensationPlan) -> f64 {
-    plan.tables
+    let steep = |v: &[f64], h: f64| {
+        v.windows(2)
+            .map(|w| ((w[1] - w[0]) / h).abs())
+            .fold(0.0, f64::max)
+    };
+    let periodic = plan.periodic_tables.iter().map(|p| {
+        let h = p.lead_mm / p.values.len().max(1) as f64;
+        let mut closed = p.values.clone();
+        closed.extend(p.values.first());
+        p.slopes
+            .iter()
+            .fold(steep(&closed, h), |a, d| a.max(d.abs()))
+    });
+    let two_d = plan.tables_2d.iter().map(|t| {
+        let (n0, n1) = (t.len[0], t.len[1]);
+        let rows = (0..n1).map(|j| steep(&t.values[j * n0..(j + 1) * n0], t.spacing_mm[0]));
+        let cols = (0..n0).map(|i| {
+            let c: Vec<f64> = (0..n1).map(|j| t.values[i + j * n0]).collect();
+            steep(&c, t.spacing_mm[1])
+        });
+        rows.chain(cols).fold(0.0, f64::max)
+    });
+    let position = plan
+        .tables
         .iter()
         .flat_map(|t| {
             std::iter::once(&t.values)
@@ -116,5 +142,6 @@ fn max_slope_um_per_mm(plan: &CompensationPlan) -> f64 {
                         .map(move |w| ((w[1] - w[0]) / t.spacing_mm).abs())
                 })
         })
-        .fold(0.0, f64::max)
+        .fold(0.0, f64::max);
+    periodic.chain(two_d).fold(position, f64::max)
 }
