@@ -9,7 +9,7 @@ use core::hint::black_box as bb;
 use cortex_m_rt::{entry, exception, ExceptionFrame};
 use cortex_m_semihosting::{debug, hprintln};
 use gantrycomp_runtime::image::PlanBuf;
-use gantrycomp_runtime::{Engine, PlanDef, PlanView, Real, RuntimeError, Status};
+use gantrycomp_runtime::{Engine, Inputs, PlanDef, PlanView, Real, RuntimeError, Status};
 use panic_semihosting as _;
 
 include!("../../../../out/paper-machine/runtime/plan.rs");
@@ -18,6 +18,11 @@ mod small {
     include!("../../../../tests/golden/small/expected/runtime/plan.rs");
 }
 static IMAGE: &[u8] = include_bytes!("../../../../out/paper-machine/runtime/plan.bin");
+/// The built-in machine with a term of every format-2 kind (velocity,
+/// temperature, time, 2-D and periodic tables; `tests/src/effects_plan.rs`).
+mod effects {
+    include!("../../../../tests/src/effects_plan.rs");
+}
 
 struct Tally {
     pass: u32,
@@ -268,6 +273,8 @@ fn main() -> ! {
         );
     }
 
+    format_2(&mut t);
+
     hprintln!("{} passed, {} failed", t.pass, t.fail);
     debug::exit(if t.fail == 0 {
         debug::EXIT_SUCCESS
@@ -275,6 +282,114 @@ fn main() -> ! {
         debug::EXIT_FAILURE
     });
     loop {}
+}
+
+/// The effects plan on the target: the generic engine and the straight-line
+/// code agree bit for bit at states with every input, both match the
+/// plan's test vectors, an invalid temperature holds; and the cost of one
+/// f32 cycle with velocity, temperature, time, 2-D and periodic terms.
+fn format_2(t: &mut Tally) {
+    use effects::plan as fx;
+    let (Ok(g32), Ok(g64)) = (fx::f32_path::view(), fx::f64_path::view()) else {
+        t.check("effects plan validates", false);
+        return;
+    };
+    let state = |k: u32| {
+        let f = k as f32;
+        Inputs::new(
+            [37.0 + 61.3 * f, 11.0 + 29.7 * f, 0.9 * f],
+            [3000.0 - 150.0 * f, 40.0 * f - 600.0, 0.0],
+        )
+        .with_temperatures([18.0 + 0.4 * f, 22.5, f32::NAN, f32::NAN])
+        .with_time_on(45.0 * f)
+    };
+    let (mut a, mut b) = (Engine::new(g32), Engine::new(fx::f32_path::Compiled));
+    let mut same = true;
+    for k in 0..32 {
+        let x = state(k);
+        same &= a.cycle_with(&x) == b.cycle_with(&x);
+    }
+    t.check("format 2: compiled == generic f32 with every input", same);
+    let (mut a, mut b) = (Engine::new(g64), Engine::new(fx::f64_path::Compiled));
+    let mut same = true;
+    for k in 0..32 {
+        let x = state(k);
+        let x64 = Inputs::new(x.q_mm.map(|v| v as f64), x.v_mm_min.map(|v| v as f64))
+            .with_temperatures(x.temp_c.map(|v| v as f64))
+            .with_time_on(x.t_on_s as f64);
+        same &= a.cycle_with(&x64) == b.cycle_with(&x64);
+    }
+    t.check("format 2: compiled == generic f64 with every input", same);
+    // The test vectors (at rest, at the initial temperatures, at power-on).
+    for (ok, name) in [
+        (
+            fx_vectors::<f64>(fx::f64_path::PLAN, fx::f64_path::EXT, &[fx::TOL_F64_UM; 4]),
+            "format 2: f64 vectors",
+        ),
+        (
+            fx_vectors::<f32>(fx::f32_path::PLAN, fx::f32_path::EXT, &fx::TOL_F32_UM),
+            "format 2: f32 vectors",
+        ),
+    ] {
+        t.check(name, ok);
+    }
+    // A failed sensor holds its last reading.
+    let mut e = Engine::new(fx::f32_path::Compiled);
+    let good = e.cycle_with(&state(3));
+    let mut bad = state(3);
+    bad.temp_c[0] = f32::NAN;
+    let held = e.cycle_with(&bad);
+    t.check(
+        "format 2: a NaN temperature holds",
+        held.status.has(Status::INPUT_HELD) && held.error.is_none() && held.offsets_um == good.offsets_um,
+    );
+    // Cost of one f32 cycle of the effects plan.
+    if let Ok(g) = fx::f32_path::view() {
+        let mut eg = Engine::new(g);
+        let mut ec = Engine::new(fx::f32_path::Compiled);
+        let warm = state(20);
+        eg.cycle_with(&warm);
+        ec.cycle_with(&warm);
+        let mut x = state(20);
+        x.q_mm[0] += 0.1;
+        let x = bb(x);
+        unsafe { core::arch::asm!("mov r10, r10") }
+        let og = eg.cycle_with(&x);
+        unsafe { core::arch::asm!("mov r11, r11") }
+        bb(og);
+        hprintln!("bench cycle f32 format 2: see the icount region above");
+        unsafe { core::arch::asm!("mov r10, r10") }
+        let oc = ec.cycle_with(&x);
+        unsafe { core::arch::asm!("mov r11, r11") }
+        bb(oc);
+        hprintln!("bench cycle f32 format 2 compiled: see the icount region above");
+        t.check("format 2: bench cycles agree", og == oc);
+    }
+}
+
+/// The effects plan's test vectors on one path, settled.
+fn fx_vectors<T: Real>(
+    def: PlanDef<'static, T>,
+    ext: gantrycomp_runtime::PlanExt<'static, T>,
+    tol: &[f64; 4],
+) -> bool {
+    let mut d = def;
+    d.limits.max_step_um = T::from_f64(1e9);
+    let Ok(view) = PlanView::with_ext(d, ext) else {
+        return false;
+    };
+    let mut worst = 0.0f64;
+    let mut ok = !effects::plan::VECTORS.is_empty();
+    for (q, want) in effects::plan::VECTORS.iter() {
+        let o = Engine::new(view).cycle(q.map(T::from_f64), [T::ZERO; 3]);
+        for k in 0..4 {
+            let dlt = (o.offsets_um[k].to_f64() - want[k]).abs();
+            worst = worst.max(dlt / tol[k]);
+            ok &= dlt <= tol[k];
+        }
+    }
+    hprintln!("format 2 vectors: worst |error|/bound = {}", worst);
+    ok
 }
 
 #[exception]

@@ -11,6 +11,9 @@ use gantrycomp_runtime::image::PlanBuf;
 use gantrycomp_runtime::{Engine, PlanView};
 
 include!("../../../../out/paper-machine/runtime/plan.rs");
+mod effects {
+    include!("../../../../tests/src/effects_plan.rs");
+}
 static IMAGE: &[u8] = include_bytes!("../../../../out/paper-machine/runtime/plan.bin");
 
 static mut C_ENGINE: core::mem::MaybeUninit<gantrycomp_runtime::capi::GcEngine> =
@@ -35,6 +38,15 @@ fn main() -> ! {
                 off.as_mut_ptr(),
                 &mut st,
             ));
+            bb(gc_engine_cycle_inputs(
+                e,
+                bb([1.0f32; 3]).as_ptr(),
+                bb([0.0f32; 3]).as_ptr(),
+                bb([20.0f32; 4]).as_ptr(),
+                bb(1.0f32),
+                off.as_mut_ptr(),
+                &mut st,
+            ));
             bb((off, st));
         }
     }
@@ -45,7 +57,15 @@ fn main() -> ! {
         let _ = e.load_standby(b);
         if let Ok(v) = PlanView::new(bb(plan::f64_path::PLAN)) {
             let mut e64 = Engine::new(v);
+            let fx = effects::plan::f32_path::view();
             loop {
+                if let Ok(v) = fx {
+                    let x = gantrycomp_runtime::Inputs::new(bb([1.0, 2.0, 3.0]), bb([0.0; 3]))
+                        .with_temperatures(bb([20.0; 4]))
+                        .with_time_on(bb(1.0));
+                    bb(Engine::new(v).cycle_with(&x));
+                    bb(Engine::new(effects::plan::f32_path::Compiled).cycle_with(&x));
+                }
                 bb(e.cycle(bb([1.0, 2.0, 3.0]), bb([0.0; 3])));
                 bb(e64.cycle(bb([1.0, 2.0, 3.0]), bb([0.0; 3])));
                 if bb(false) {
