@@ -55,6 +55,8 @@ pub(super) struct Slave {
     /// The folded constant part, an ST expression.
     fold: String,
     terms: Vec<Term>,
+    /// The terms of plan format 2, ST expressions added after `terms`.
+    pub(super) extra: Vec<String>,
     /// NC cam of the own-axis table, in the NC-cam variant.
     pub(super) cam: Option<super::cam::Cam>,
     /// The slave's own-axis (inverse) table, by index.
@@ -172,6 +174,7 @@ pub(super) fn slaves(
                     fold.join(" + ")
                 },
                 terms,
+                extra: Vec::new(),
                 cam: None,
                 own_table,
             })
@@ -195,6 +198,27 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     inputs.push(Var::new("fVx", LREAL).note(11, "master velocities, mm/min"));
     inputs.push(Var::new("fVy", LREAL));
     inputs.push(Var::new("fVz", LREAL));
+    if !ir.f2.temperatures.is_empty() {
+        let names: Vec<String> = ir
+            .f2
+            .temperatures
+            .iter()
+            .map(|t| format!("{} = {}", t.index, t.name))
+            .collect();
+        inputs.push(
+            Var::new("aTemp_C", ir.f2.per_temperature(&n.gvl_param)).note(
+                2,
+                format!(
+                    "temperatures, degC ({}): a reading that is not finite or outside its range \
+                     is replaced by the last valid one",
+                    names.join(" ")
+                ),
+            ),
+        );
+    }
+    if ir.time_on {
+        inputs.push(Var::new("fTimeOn_s", LREAL).note(8, "time since power-on, s"));
+    }
     inputs.push(
         Var::new("bEnable", BOOL)
             .init(super::super::decl::Value::Bool(true))
@@ -271,6 +295,7 @@ fn locals(ir: &StIr) -> Vec<Var> {
             v.push(Var::new(format!("t{}r", t.index), LREAL));
         }
     }
+    v.extend(format2_locals(ir));
     if ir.direction_dependent {
         for d in &ir.dir_axes {
             v.push(Var::new(&d.flag, BOOL).note(
@@ -292,6 +317,60 @@ fn locals(ir: &StIr) -> Vec<Var> {
         v.push(Var::new(n, ty));
     }
     v.push(Var::new("nCode", UDINT).note(3, "numeric value of eError"));
+    v
+}
+
+/// The locals of the terms of format 2: the held temperatures (starting
+/// at each input's initial value), the periodic, 2-D and time tables'
+/// lookups and values, the direction selections.
+fn format2_locals(ir: &StIr) -> Vec<Var> {
+    use super::super::decl::Value;
+    let f = &ir.f2;
+    let mut v = Vec::new();
+    for t in &f.temperatures {
+        v.push(
+            Var::new(&t.held, LREAL)
+                .init(Value::Real(t.initial_c))
+                .note(2, format!("last valid reading of {}, degC", t.name)),
+        );
+    }
+    if !f.periodic.is_empty() {
+        for n in ["fPh", "fPu", "fPt"] {
+            v.push(Var::new(n, LREAL));
+        }
+        v.push(Var::new("nPk", DINT));
+        v.push(Var::new("nPk1", DINT));
+        if f.any_periodic_cubic {
+            for n in ["fPd0", "fPd1", "fPa2", "fPa3"] {
+                v.push(Var::new(n, LREAL));
+            }
+        }
+    }
+    if !f.surfaces.is_empty() {
+        for n in ["fBu", "fBs", "fBt", "fBlo", "fBhi"] {
+            v.push(Var::new(n, LREAL));
+        }
+        for n in ["nBi", "nBj", "nBk"] {
+            v.push(Var::new(n, DINT));
+        }
+    }
+    if !f.time_tables.is_empty() {
+        v.push(Var::new("fTu", LREAL));
+        v.push(Var::new("fTf", LREAL));
+        v.push(Var::new("nTi", DINT));
+    }
+    for p in &f.periodic {
+        v.push(Var::new(format!("fPer{}", p.index), LREAL));
+    }
+    for s in &f.surfaces {
+        v.push(Var::new(format!("fSurf{}", s.index), LREAL));
+    }
+    for t in &f.time_tables {
+        v.push(Var::new(format!("fTime{}", t.index), LREAL));
+    }
+    for d in &ir.dir_sel {
+        v.push(Var::new(format!("fDir{}", d.i), LREAL));
+    }
     v
 }
 

@@ -8,6 +8,7 @@
 
 mod cam;
 mod comp;
+mod inputs;
 mod param;
 mod suite;
 mod supervision;
@@ -70,6 +71,10 @@ pub struct StObject {
     /// The table an object is about (the fill functions), by position in the IR.
     #[serde(skip)]
     pub table: Option<usize>,
+    /// The table of format 2 an object is about (its fill function), by
+    /// position in the IR.
+    #[serde(skip)]
+    pub fill2: Option<usize>,
     /// The TwinCAT libraries the object uses directly (sorted).
     pub libraries: Vec<&'static str>,
     /// The declaration: kind, variables, types, initial values.
@@ -231,6 +236,7 @@ impl StObject {
             decl_template: spec.decl,
             impl_template: spec.implementation,
             table: None,
+            fill2: None,
             libraries: spec.libraries.to_vec(),
             declaration: d,
             // The TcUnit suite (its EXTENDS tc6_0200 cannot express) and the
@@ -248,6 +254,20 @@ struct Limits {
     max_skew_um: f64,
     drive_spacing_mm: f64,
     cycle_time_s: f64,
+}
+
+/// A temperature the TcUnit suite sets: `aTemp_C[index] := value`.
+#[derive(Serialize)]
+struct SuiteTemp {
+    index: usize,
+    value: String,
+}
+
+/// `fDir<i>`: table `i`'s value in its master's direction.
+#[derive(Serialize)]
+struct DirSel {
+    i: usize,
+    flag: String,
 }
 
 #[derive(Serialize)]
@@ -304,6 +324,19 @@ pub struct StIr {
     dir_axes: Vec<DirAxis>,
     tables: Vec<tables::Table>,
     slaves: Vec<comp::Slave>,
+    /// The terms, tables and inputs of plan format 2.
+    f2: inputs::Format2,
+    /// The truncations (DINT) of their lookups in the dialect.
+    trunc_ph_hi: String,
+    trunc_ph: String,
+    trunc_pu: String,
+    trunc_bu: String,
+    trunc_tu: String,
+    /// The direction-dependent position tables a term of format 2 reads
+    /// (`fDir<i>`), with their master's direction flag.
+    dir_sel: Vec<DirSel>,
+    /// The block has the input `fTimeOn_s` (some time table).
+    time_on: bool,
     #[serde(skip)]
     limits: Limits,
     /// `limits` as the README prints them.
@@ -311,6 +344,10 @@ pub struct StIr {
     max_skew: String,
     cycle_time: String,
     vectors: Vec<suite::Vector>,
+    /// The suite's inputs of format 2: `, fTimeOn_s := …` in every call
+    /// (empty without time tables) and the temperatures set before.
+    suite_args: String,
+    suite_temps: Vec<SuiteTemp>,
     last_vector: usize,
     test_cycles: u32,
     test_delta: String,
@@ -326,8 +363,11 @@ impl StIr {
     pub fn new(plan: &CompensationPlan, opts: &StOptions, dialect: Dialect) -> Result<StIr> {
         let names = Names::new(&opts.prefix)?;
         let text = Text::new(&names, dialect);
-        let rp = RuntimePlan::from_plan(plan)?;
+        // The runtime's layout holds the position terms; the block adds
+        // the terms of format 2 after them (see `inputs`).
+        let rp = RuntimePlan::from_plan(&inputs::position_part(plan))?;
         let view = rp.view()?;
+        let f2 = inputs::Format2::new(plan, &opts.prefix, &text)?;
         let program = Program::new(&view);
         let first_cam_id = opts
             .nc_cam_first_table_id
@@ -335,6 +375,9 @@ impl StIr {
         let nc_cam = first_cam_id.is_some();
         let tables = tables::tables(plan, &opts.prefix, nc_cam, &text)?;
         let mut slaves = comp::slaves(&program, plan, &text)?;
+        for (s, extra) in slaves.iter_mut().zip(&f2.terms) {
+            s.extra.clone_from(extra);
+        }
         if let Some(first_id) = first_cam_id {
             cam::assign(&mut slaves, &tables, first_id);
         }
@@ -348,6 +391,8 @@ impl StIr {
             a.hermite = tables.iter().any(|t| t.axis == a.k && t.interp != "linear");
         }
         let interp = |k: &str| tables.iter().any(|t| t.interp == k);
+        let text_copy = text.clone();
+        let trunc_ph_hi = inputs::trunc(&text, &format!("fPh / {}", text.lit(1073741824.0)));
         let mut ir = StIr {
             dialect,
             iec: dialect == Dialect::Iec,
@@ -396,6 +441,17 @@ impl StIr {
                 .collect(),
             tables,
             slaves,
+            dir_sel: inputs::direction_selections(plan)
+                .into_iter()
+                .map(|(i, flag)| DirSel { i, flag })
+                .collect(),
+            time_on: !f2.time_tables.is_empty(),
+            f2,
+            trunc_ph_hi,
+            trunc_ph: inputs::trunc(&text_copy, "fPh"),
+            trunc_pu: inputs::trunc(&text_copy, "fPu"),
+            trunc_bu: inputs::trunc(&text_copy, "fBu"),
+            trunc_tu: inputs::trunc(&text_copy, "fTu"),
             limits: Limits {
                 max_offset_um: l.max_offset_um,
                 max_step_um: l.max_step_um,
@@ -408,6 +464,20 @@ impl StIr {
             hysteresis: st_literal(l.direction_hysteresis_mm_min),
             max_skew: st_literal(opts.max_skew_um),
             cycle_time: st_literal(plan.cycle_time_s),
+            suite_args: if plan.time_tables.is_empty() {
+                String::new()
+            } else {
+                format!(", fTimeOn_s := {}", st_literal(suite::TIME_ON_S))
+            },
+            suite_temps: plan
+                .temperatures
+                .iter()
+                .enumerate()
+                .map(|(index, t)| SuiteTemp {
+                    index,
+                    value: st_literal(suite::suite_temperature(t)),
+                })
+                .collect(),
             last_vector: vectors.len().saturating_sub(1),
             vectors,
             test_cycles,
@@ -417,10 +487,30 @@ impl StIr {
             objects: Vec::new(),
         };
         ir.objects = ir.objects(&opts.prefix);
+        ir.check_unique_names()?;
         if dialect == Dialect::Iec {
             ir.check_global_names()?;
         }
         Ok(ir)
+    }
+
+    /// The variables of each list and of each block are unique: the names
+    /// of a plan's tables and temperature inputs make some of them, and two
+    /// of those could meet (`nLast<table>` and `nLast<axis>`).
+    fn check_unique_names(&self) -> Result<()> {
+        for o in &self.objects {
+            let mut seen = std::collections::BTreeSet::new();
+            for v in o.declaration.blocks.iter().flat_map(|b| &b.vars) {
+                if !seen.insert(v.name.to_ascii_uppercase()) {
+                    return Err(Error::PlcName(format!(
+                        "{}: the name {} is made twice (rename a table or temperature input \
+                         of the plan)",
+                        o.name, v.name
+                    )));
+                }
+            }
+        }
+        Ok(())
     }
 
     /// In IEC the variables of the lists are global names `GVL_…_name`:
@@ -484,6 +574,11 @@ impl StIr {
             o.table = Some(i);
             objects.push(o);
         }
+        for (i, t) in self.f2.fills.iter().enumerate() {
+            let mut o = obj(tables::fill(&t.fill), &F_FILL);
+            o.fill2 = Some(i);
+            objects.push(o);
+        }
         objects
     }
 
@@ -493,7 +588,11 @@ impl StIr {
         let ctx = ObjectContext {
             ir: self,
             declaration: o.declaration.to_st(self.dialect),
-            table: o.table.and_then(|i| self.tables.get(i)),
+            table: o
+                .table
+                .and_then(|i| self.tables.get(i))
+                .map(FillOf::Position)
+                .or_else(|| o.fill2.and_then(|i| self.f2.fills.get(i)).map(FillOf::Format2)),
         };
         let mut decl = t.render(o.decl_template, &ctx)?;
         if !o.libraries.is_empty() {
@@ -520,5 +619,14 @@ struct ObjectContext<'a> {
     #[serde(flatten)]
     ir: &'a StIr,
     declaration: String,
-    table: Option<&'a tables::Table>,
+    table: Option<FillOf<'a>>,
+}
+
+/// The table a fill function is about: a position table or one of format 2
+/// (both print the fields the fill template reads).
+#[derive(Serialize)]
+#[serde(untagged)]
+enum FillOf<'a> {
+    Position(&'a tables::Table),
+    Format2(&'a inputs::Fill),
 }

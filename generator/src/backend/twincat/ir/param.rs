@@ -22,6 +22,14 @@ const STATUS_BITS: [(&str, u16, Option<&str>); 8] = [
     ("ReverseZ", 0x0400, None),
 ];
 
+/// The status bit of a held temperature reading (plans with temperature
+/// inputs only; bit 7 is the first the runtime's status word leaves free).
+pub(super) const TEMPERATURE_HELD: (&str, u16, Option<&str>) = (
+    "TemperatureHeld",
+    0x0080,
+    Some("a temperature reading was not finite or out of range: the last valid one is used"),
+);
+
 /// The declaration of `GVL_<p>Param`.
 pub(super) fn declaration(ir: &StIr) -> Declaration {
     let real = |n: &str, v: f64| Var::new(n, LREAL).init(Value::Real(v));
@@ -56,7 +64,33 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
                 .note(3, format!("NC cam table id of drive {}", s.name)),
         );
     }
-    for (name, bit, note) in STATUS_BITS {
+    let f = &ir.f2;
+    if !f.temperatures.is_empty() {
+        v.push(
+            Var::new("nLastTemperature", INT)
+                .init(Value::Int(f.temperatures.len() as i64 - 1))
+                .note(3, "last index of aTemp_C"),
+        );
+    }
+    for t in &f.temperatures {
+        v.push(
+            real(&format!("fTempMin{}_C", t.name), t.min_c)
+                .note(2, format!("valid readings of {}, degC", t.name)),
+        );
+        v.push(real(&format!("fTempMax{}_C", t.name), t.max_c));
+    }
+    for a in &f.arrays {
+        // A table's arrays share one constant.
+        if !v.iter().any(|x| x.name == a.last) {
+            v.push(
+                Var::new(&a.last, DINT)
+                    .init(Value::Int(a.last_value))
+                    .note(3, a.note.clone().unwrap_or_default()),
+            );
+        }
+    }
+    let temperature_bit = (!f.temperatures.is_empty()).then_some(TEMPERATURE_HELD);
+    for (name, bit, note) in STATUS_BITS.into_iter().chain(temperature_bit) {
         let var = Var::new(format!("nStatus{name}"), WORD).init(Value::Word(bit));
         v.push(match note {
             Some(text) => var.note(3, text),

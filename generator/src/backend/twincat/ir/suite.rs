@@ -8,7 +8,8 @@ use super::super::decl::{
 use super::super::identifiers::st_literal;
 use super::StIr;
 use crate::lower::test_positions;
-use crate::plan::CompensationPlan;
+use super::inputs::WithTerms;
+use crate::plan::{CompensationPlan, PlanInputs, TemperatureInput};
 use gantrycomp_runtime as rt;
 use serde::Serialize;
 
@@ -19,6 +20,21 @@ pub(super) struct Vector {
     q: [String; 3],
     v: [String; 3],
     expected: Vec<String>,
+}
+
+/// The time since power-on of every test, s (a time table's value
+/// between its nodes).
+pub(super) const TIME_ON_S: f64 = 1234.5;
+
+/// The temperature of an input in every test, °C: 1.5 K above its initial
+/// value, inside its range (else the initial value, which is).
+pub(super) fn suite_temperature(t: &TemperatureInput) -> f64 {
+    let c = t.initial_c + 1.5;
+    if c <= t.max_c {
+        c
+    } else {
+        t.initial_c
+    }
 }
 
 /// The number of cycles a test runs: enough for the slew limit to reach
@@ -56,7 +72,17 @@ pub(super) fn vectors(
                     1000.0
                 }
             });
-            let mut e = rt::Engine::new(view);
+            let mut inputs = PlanInputs::at(plan, *q);
+            inputs.v_mm_min = v;
+            inputs.t_on_s = TIME_ON_S;
+            for (t, input) in inputs.temp_c.iter_mut().zip(&plan.temperatures) {
+                *t = suite_temperature(input);
+            }
+            let mut e = rt::Engine::new(WithTerms {
+                view,
+                plan,
+                inputs,
+            });
             let mut o = e.cycle(*q, v);
             for _ in 1..cycles {
                 o = e.cycle(*q, v);

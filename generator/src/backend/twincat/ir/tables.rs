@@ -319,6 +319,17 @@ pub(super) fn gvl_tables(ir: &StIr) -> Declaration {
             vars.push(if i == 0 { v.note(3, "moving -") } else { v });
         }
     }
+    for a in ir.f2.arrays.iter().filter(|a| !a.name.is_empty()) {
+        let ty = super::super::decl::LREAL.array(
+            Bound::Lit(0),
+            Bound::Const(GlobalRef::new(&ir.names.gvl_param, &a.last), a.last_value),
+        );
+        let v = Var::new(&a.name, ty);
+        vars.push(match &a.note {
+            Some(n) => v.note(3, n.clone()),
+            None => v,
+        });
+    }
     Declaration::new(
         &ir.names.gvl_tables,
         Kind::Gvl,

@@ -16,13 +16,21 @@ pub(super) fn error_codes(ir: &StIr) -> Declaration {
     } else {
         ""
     };
+    let time_input = if ir.time_on {
+        ", the time since power-on"
+    } else {
+        ""
+    };
     let mut values = vec![
         v("NoError", 0, 10, "no fault".into()),
         v(
             "NonFiniteInput",
             1,
             3,
-            format!("a master position or velocity{cam_input} was NaN or infinite: outputs held"),
+            format!(
+                "a master position or velocity{cam_input}{time_input} was NaN or infinite: \
+                 outputs held"
+            ),
         ),
         v(
             "NonFiniteOffset",
@@ -107,6 +115,12 @@ pub(super) fn status(ir: &StIr) -> Declaration {
     ]
     .map(|(n, gap, text)| Var::new(n, BOOL).note(gap, text))
     .into_iter()
+    .chain((!ir.f2.temperatures.is_empty()).then(|| {
+        Var::new("bTemperatureHeld", BOOL).note(
+            1,
+            "bit 7: a temperature reading was not finite or out of range, the last valid one used",
+        )
+    }))
     .chain([Var::new("nWord", WORD).note(9, "the status word itself")])
     .collect();
     Declaration::new(&ir.names.st_status, Kind::Struct { fields }, Vec::new())

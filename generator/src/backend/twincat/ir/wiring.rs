@@ -83,6 +83,25 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
         ]
         .map(|f| Var::new(f, LREAL)),
     );
+    if !ir.f2.temperatures.is_empty() {
+        v.push(
+            Var::new("aTemp_C", ir.f2.per_temperature(&n.gvl_param)).note(
+                2,
+                format!(
+                    "temperatures, degC, written by the application from its sensors; until \
+                     a valid reading {} uses each input's initial value",
+                    n.fb_comp
+                ),
+            ),
+        );
+    }
+    if ir.time_on {
+        v.push(Var::new("fCycles", LREAL).note(
+            9,
+            "cycles since the PLC started (counted exactly in LREAL up to 2^53)",
+        ));
+        v.push(Var::new("fTimeOn_s", LREAL).note(7, "time since power-on, s"));
+    }
     v.push(Var::new("nDirection", DINT));
     v.push(Var::new("aOldPos_mm", per_slave(ir)));
     v.extend(["fOffsetX1_um", "fOffsetX2_um"].map(|f| Var::new(f, LREAL)));
