@@ -592,7 +592,11 @@ impl StIr {
                 .table
                 .and_then(|i| self.tables.get(i))
                 .map(FillOf::Position)
-                .or_else(|| o.fill2.and_then(|i| self.f2.fills.get(i)).map(FillOf::Format2)),
+                .or_else(|| {
+                    o.fill2
+                        .and_then(|i| self.f2.fills.get(i))
+                        .map(FillOf::Format2)
+                }),
         };
         let mut decl = t.render(o.decl_template, &ctx)?;
         if !o.libraries.is_empty() {

@@ -6,9 +6,9 @@ use super::super::decl::{
     Block, Bound, Declaration, Kind, Section, Type, Var, BOOL, DINT, LREAL, LWORD,
 };
 use super::super::identifiers::st_literal;
+use super::inputs::WithTerms;
 use super::StIr;
 use crate::lower::test_positions;
-use super::inputs::WithTerms;
 use crate::plan::{CompensationPlan, PlanInputs, TemperatureInput};
 use gantrycomp_runtime as rt;
 use serde::Serialize;
@@ -78,11 +78,7 @@ pub(super) fn vectors(
             for (t, input) in inputs.temp_c.iter_mut().zip(&plan.temperatures) {
                 *t = suite_temperature(input);
             }
-            let mut e = rt::Engine::new(WithTerms {
-                view,
-                plan,
-                inputs,
-            });
+            let mut e = rt::Engine::new(WithTerms { view, plan, inputs });
             let mut o = e.cycle(*q, v);
             for _ in 1..cycles {
                 o = e.cycle(*q, v);
