@@ -665,3 +665,55 @@ fn an_invalid_temperature_holds_the_last_valid_one() {
         assert_eq!(s & i64::from(Status::FAULT), 0, "reading {bad}");
     }
 }
+
+/// Every PLC file of a plan with terms of format 2 (both dialects, with and
+/// without NC cams): the block's interface and the table constants are in
+/// the PLCopen export too. With `GANTRYCOMP_ST_DUMP=<dir>` the files are
+/// written there for the syntax checks of `tests/st/check.py` and xmllint.
+#[test]
+fn format2_plc_files_declare_the_new_inputs_everywhere() {
+    use gantrycomp::backend::templates::Templates;
+    use gantrycomp::backend::twincat::{self, StOptions};
+    use gantrycomp::core::machine::StDialect;
+    let plan = with_format2(&builtin().plan);
+    let templates = Templates::builtin().unwrap();
+    for nc_cam in [None, Some(1)] {
+        let opts = StOptions {
+            prefix: "Gantry".into(),
+            max_skew_um: 100.0,
+            nc_cam_first_table_id: nc_cam,
+            st_dialect: StDialect::Both,
+        };
+        let files = twincat::generate(&plan, &opts, &templates).unwrap();
+        let text = |name: &str| -> &str {
+            &files
+                .iter()
+                .find(|(n, _)| n == name)
+                .unwrap_or_else(|| panic!("no {name}"))
+                .1
+        };
+        let xml = text("plcopen/project.xml");
+        for needle in [
+            "name=\"aTemp_C\"",
+            "name=\"fTimeOn_s\"",
+            "_nLastPITCH_X1\"",
+            "_nLastSAG_0\"",
+            "_aWARMUP_Y\"",
+            "_nStatusTemperatureHeld\"",
+            "name=\"bTemperatureHeld\"",
+        ] {
+            assert!(xml.contains(needle), "PLCopen: no {needle}");
+        }
+        let main = text("TwinCAT/POUs/MAIN.TcPOU");
+        assert!(main.contains("aTemp_C := aTemp_C") && main.contains("fTimeOn_s := fTimeOn_s"));
+        if let Some(dir) = std::env::var_os("GANTRYCOMP_ST_DUMP") {
+            let root =
+                std::path::Path::new(&dir).join(if nc_cam.is_some() { "nc" } else { "plain" });
+            for (name, t) in &files {
+                let path = root.join(name);
+                std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+                std::fs::write(path, t).unwrap();
+            }
+        }
+    }
+}
