@@ -404,13 +404,24 @@ struct Rig {
 impl Rig {
     /// `None` when the plan has no NC cam (no `FB_<p>CamSetup`).
     fn new(plan: &CompensationPlan, prefix: &str) -> Option<Rig> {
+        Rig::with_nc_cycles(plan, prefix, NC_CYCLES)
+    }
+
+    /// [`Rig::new`] with NC commands of `nc_cycles` cycles each.
+    fn with_nc_cycles(plan: &CompensationPlan, prefix: &str, nc_cycles: i64) -> Option<Rig> {
         let files = st_files(plan, prefix, Dialect::TwinCat);
         let fb = format!("FB_{prefix}CamSetup");
         files.get(&fb)?;
         // Mocks first: the loader keeps the given order within a rank.
         let mut st: Vec<(String, String)> = vec![
             ("Mock_Types".into(), MOCK_TYPES.into()),
-            ("GVL_MockNc".into(), MOCK_NC.into()),
+            (
+                "GVL_MockNc".into(),
+                MOCK_NC.replace(
+                    &format!("nCycles : INT := {NC_CYCLES};"),
+                    &format!("nCycles : INT := {nc_cycles};"),
+                ),
+            ),
             ("Mock_Tc2_MC2".into(), MOCK_BLOCKS.into()),
         ];
         st.extend(
@@ -422,7 +433,7 @@ impl Rig {
         let p = Program::load_twincat(&st).unwrap();
         assert_eq!(
             p.global("GVL_MockNc", "nCycles").unwrap(),
-            Val::Int(NC_CYCLES)
+            Val::Int(nc_cycles)
         );
         let f = p.instance(&fb).unwrap();
         let names = |pre: &str| -> Vec<String> {
@@ -839,4 +850,122 @@ fn golden_machine_cam_setup_recovers_by_decoupling() {
     rig.run_until(|r| r.coupled() || r.error());
     assert!(!rig.error(), "error after recovery\n{}", rig.tail());
     rig.check_couplings();
+}
+
+/// Steps `rig` until its state is `state` (at most 200 cycles).
+fn run_to_state(rig: &mut Rig, state: i64) {
+    rig.run_until(|r| int(&r.out("nState")) == state);
+}
+
+/// A bDecouple edge honoured in every state of a coupling: selecting,
+/// reading the start values, coupling, and decoupling to re-couple. The FB
+/// ends decoupled, with no slave coupled in the NC and no error, and
+/// couples again on the next bCouple edge.
+#[test]
+fn golden_machine_cam_setup_decouples_in_every_state() {
+    for (from_coupled, state) in [(false, 20), (false, 30), (false, 40), (true, 10)] {
+        let mut rig = Rig::new(&golden::case("small").plan, "Small").expect("NC-cam FB");
+        if from_coupled {
+            rig.input("bCouple", true);
+            rig.run_until(|r| r.coupled() || r.error());
+            rig.input("bCouple", false);
+            rig.step();
+        }
+        rig.input("bCouple", true);
+        run_to_state(&mut rig, state);
+        rig.input("bDecouple", true);
+        rig.run_until(|r| int(&r.out("nState")) == 0);
+        assert!(!rig.error(), "state {state}: error\n{}", rig.tail());
+        for _ in 0..2 * NC_CYCLES {
+            rig.step();
+            rig.invariants();
+        }
+        assert_eq!(int(&rig.out("nState")), 0, "state {state}\n{}", rig.tail());
+        for s in rig.slaves.clone() {
+            assert!(
+                !boolean(&rig.axis(&s, "bCoupled")),
+                "state {state}: {s} still coupled\n{}",
+                rig.tail()
+            );
+        }
+        rig.input("bDecouple", false);
+        rig.input("bCouple", false);
+        rig.step();
+        rig.input("bCouple", true);
+        rig.run_until(|r| r.coupled() || r.error());
+        assert!(
+            rig.coupled(),
+            "state {state}: no coupling after\n{}",
+            rig.tail()
+        );
+        rig.check_couplings();
+    }
+}
+
+/// A master that starts moving after the coupling began but before
+/// MC_CamIn: refused with CamMasterMoving, no MC_CamIn started.
+#[test]
+fn golden_machine_cam_setup_rechecks_standstill_up_to_the_coupling() {
+    for state in [20, 30] {
+        let mut rig = Rig::new(&golden::case("small").plan, "Small").expect("NC-cam FB");
+        rig.input("bCouple", true);
+        run_to_state(&mut rig, state);
+        let m = rig.masters[1].clone();
+        rig.set_axis(&format!("axMaster{m}"), "bMoving", Val::Bool(true));
+        rig.run_until(|r| r.error());
+        assert_eq!(
+            int(&rig.out("nErrorId")),
+            21,
+            "state {state}: CamMasterMoving"
+        );
+        for _ in 0..2 * NC_CYCLES {
+            rig.step();
+            rig.invariants();
+        }
+        assert_eq!(int(&rig.out("nState")), 0, "{}", rig.tail());
+        for (s, got) in rig.starts() {
+            assert_eq!(got[2], 0, "{s}: MC_CamIn started\n{}", rig.tail());
+        }
+    }
+}
+
+/// An MC_CamIn that the NC aborts (another command took the slave over)
+/// ends the coupling in the error state instead of waiting for InSync.
+#[test]
+fn golden_machine_cam_setup_leaves_an_aborted_coupling() {
+    let mut rig = Rig::new(&golden::case("small").plan, "Small").expect("NC-cam FB");
+    rig.input("bCouple", true);
+    run_to_state(&mut rig, 40);
+    let s = rig.slaves[0].clone();
+    // A newer coupling of the slave, as another MC_CamIn would make it.
+    let n = int(&rig.axis(&s, "nCouplings"));
+    rig.set_axis(&format!("axCam{s}"), "nCouplings", Val::Int(n + 1));
+    rig.run_until(|r| r.error());
+    assert_eq!(int(&rig.out("nErrorId")), 20, "CamSetup\n{}", rig.tail());
+    assert_eq!(int(&rig.out("nState")), 999);
+    assert!(!rig.coupled());
+}
+
+/// An NC command that never ends: the FB leaves the coupling after
+/// nCamTimeoutCycles with CamTimeout, and bReset then decouples.
+#[test]
+fn golden_machine_cam_setup_times_out() {
+    let plan = &golden::case("small").plan;
+    let mut rig = Rig::with_nc_cycles(plan, "Small", 30_000).expect("NC-cam FB");
+    let timeout = int(&rig.p.global("GVL_SmallParam", "nCamTimeoutCycles").unwrap());
+    // Derived independently: 10 s over the plan's cycle time.
+    assert_eq!(timeout, (10.0 / plan.cycle_time_s).ceil() as i64);
+    rig.input("bCouple", true);
+    let mut cycles = 0;
+    while !rig.error() {
+        rig.step();
+        cycles += 1;
+        assert!(cycles <= timeout + 2, "no timeout\n{}", rig.tail());
+    }
+    assert!(
+        cycles > timeout,
+        "timed out after {cycles} of {timeout} cycles"
+    );
+    assert_eq!(int(&rig.out("nErrorId")), 22, "CamTimeout");
+    assert_eq!(int(&rig.out("nState")), 999);
 }

@@ -60,7 +60,7 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
             5,
             "rising edge: couple, or re-couple with the current tables",
         ),
-        Var::new("bDecouple", BOOL).note(3, "rising edge: decouple"),
+        Var::new("bDecouple", BOOL).note(3, "rising edge: decouple, also during a coupling"),
         Var::new("bReset", BOOL).note(
             6,
             "after an error: decouple what is still coupled, then decoupled",
@@ -72,7 +72,10 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
         Var::new("bError", BOOL),
         Var::new("nErrorId", UDINT).note(
             5,
-            format!("{}.CamSetup = 20, CamMasterMoving = 21", n.e_error),
+            format!(
+                "{}.CamSetup = 20, CamMasterMoving = 21, CamTimeout = 22",
+                n.e_error
+            ),
         ),
         Var::new("nCamErrorId", UDINT).note(2, "ErrorID of the failing NC block"),
         Var::new("nState", INT).note(
@@ -115,6 +118,9 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
             "bEdgeDecouple",
         ]
         .map(|v| Var::new(v, BOOL)),
+    );
+    locals.push(
+        Var::new("nBusyCycles", UDINT).note(3, "cycles in the present run of states 10 to 50"),
     );
     Declaration::new(
         &n.fb_cam,

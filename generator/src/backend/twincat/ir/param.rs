@@ -30,6 +30,10 @@ pub(super) const TEMPERATURE_HELD: (&str, u16, Option<&str>) = (
     Some("a temperature reading was not finite or out of range: the last valid one is used"),
 );
 
+/// The longest an NC cam command may take, s: table selection and
+/// coupling take a few NC cycles, a table of 10 000 points some 100 ms.
+const CAM_TIMEOUT_S: f64 = 10.0;
+
 /// The declaration of `GVL_<p>Param`.
 pub(super) fn declaration(ir: &StIr) -> Declaration {
     let real = |n: &str, v: f64| Var::new(n, LREAL).init(Value::Real(v));
@@ -56,6 +60,17 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     v.push(real("fMaxSkew_um", l.max_skew_um));
     v.push(real("fDriveSpacing_mm", l.drive_spacing_mm));
     v.push(real("fCycleTime_s", l.cycle_time_s));
+    if ir.nc_cam {
+        v.push(real("fCamTimeout_s", CAM_TIMEOUT_S).note(
+            2,
+            "longest NC cam command of the cam setup (select, read, couple, decouple)",
+        ));
+        v.push(
+            Var::new("nCamTimeoutCycles", UDINT)
+                .init(Value::Int((CAM_TIMEOUT_S / l.cycle_time_s).ceil() as i64))
+                .note(3, "fCamTimeout_s in cycles"),
+        );
+    }
     for s in &ir.cam_slaves {
         let id = s.cam.as_ref().map_or(0, |c| c.id);
         v.push(

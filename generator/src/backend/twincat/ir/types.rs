@@ -61,8 +61,14 @@ pub(super) fn error_codes(ir: &StIr) -> Declaration {
         values.push(v(
             "CamMasterMoving",
             21,
-            2,
+            1,
             "coupling or decoupling asked for while a master moves".into(),
+        ));
+        values.push(v(
+            "CamTimeout",
+            22,
+            7,
+            "an NC cam command did not end within fCamTimeout_s".into(),
         ));
     }
     Declaration::new(
