@@ -217,3 +217,169 @@ pub fn random_plan(seed: u64) -> (Machine, ErrorModel, CompensationPlan) {
     let plan = build_plan(&model, &machine).expect("random plan builds");
     (machine, model, plan)
 }
+
+/// Terms of plan format 2 made by hand from the IR, for the tests of the
+/// backends that carry them.
+mod format2 {
+    use gantrycomp::core::components::{Axis, Component};
+    use gantrycomp::core::machine::CamInterpolation;
+    use gantrycomp::plan::{
+        CompensationPlan, Input, Lever, PeriodicTable, Source, Table2d, TemperatureInput, Term,
+        TimeTable,
+    };
+
+    /// `base` with terms of every kind of format 2 added (by slave index, the
+    /// last slave taking those of missing ones).
+    pub fn with_format2(base: &CompensationPlan) -> CompensationPlan {
+        let mut p = base.clone();
+        let (sx, sy) = (p.masters[0].stroke_mm, p.masters[1].stroke_mm);
+        p.temperatures = vec![
+            TemperatureInput {
+                name: "MACHINE".into(),
+                min_c: 5.0,
+                max_c: 45.0,
+                initial_c: 20.0,
+            },
+            TemperatureInput {
+                name: "X2".into(),
+                min_c: 0.0,
+                max_c: 60.0,
+                initial_c: 22.5,
+            },
+        ];
+        let lead = 5.0;
+        let n = 8;
+        let w = std::f64::consts::TAU / lead;
+        let h = lead / n as f64;
+        p.periodic_tables = vec![
+            PeriodicTable {
+                name: "PITCH_X1".into(),
+                component: Component::EXX1,
+                master: Axis::X,
+                lead_mm: lead,
+                origin_mm: -2.5,
+                interpolation: CamInterpolation::Cubic,
+                values: (0..n)
+                    .map(|i| -1.7 * (w * h * i as f64 + 0.3).sin())
+                    .collect(),
+                slopes: (0..n)
+                    .map(|i| -1.7 * w * (w * h * i as f64 + 0.3).cos())
+                    .collect(),
+                interp_bound: 0.01,
+            },
+            PeriodicTable {
+                name: "PITCH_Y".into(),
+                component: Component::EYY,
+                master: Axis::Y,
+                lead_mm: 3.3,
+                origin_mm: 0.0,
+                interpolation: CamInterpolation::Linear,
+                values: vec![0.4, -0.25, 0.9, 0.0, -0.6],
+                slopes: Vec::new(),
+                interp_bound: 0.1,
+            },
+        ];
+        let len = [3, 4];
+        p.tables_2d = vec![Table2d {
+            name: "SAG".into(),
+            component: Component::TZ,
+            masters: [Axis::X, Axis::Y],
+            start_mm: [0.0, -10.0],
+            spacing_mm: [sx / 2.0, (sy + 20.0) / 3.0],
+            len,
+            values: (0..12)
+                .map(|k| -3.0 * ((k % 3) as f64 + 1.0) * ((k / 3) as f64 - 1.3).powi(2) + 0.7)
+                .collect(),
+            interp_bound: 0.5,
+        }];
+        p.time_tables = vec![TimeTable {
+            name: "WARMUP_Y".into(),
+            spacing_s: 60.0,
+            values: (0..11).map(|i| 1.0 - (-(i as f64) / 3.0).exp()).collect(),
+            interp_bound: 0.01,
+        }];
+        let t = |source: Source, gain: f64, lever: Option<Lever>, input: Option<Input>| Term {
+            component: Component::TX,
+            source,
+            gain,
+            lever,
+            input,
+            effect: Some("test".into()),
+        };
+        let lever = |axis: Option<Axis>, offset_mm: f64| Some(Lever { axis, offset_mm });
+        let temp = |sensor, reference_c| {
+            Some(Input::Temperature {
+                sensor,
+                reference_c,
+            })
+        };
+        let vel = |axis| Some(Input::Velocity { axis });
+        // A position table (direction-dependent where the plan has one) times
+        // a velocity: the block's own evaluation of that table, by direction.
+        let dir_table = p
+            .tables
+            .iter()
+            .position(|t| t.reverse.is_some())
+            .unwrap_or(0);
+        let dir_axis = p.tables[dir_table].master;
+        let add: Vec<(usize, Term)> = vec![
+            (0, t(Source::Periodic { table: 0 }, 1.0, None, None)),
+            (
+                0,
+                t(
+                    Source::Constant { value: 11.5 },
+                    -1.0,
+                    lever(Some(Axis::X), -100.0),
+                    temp(0, 20.0),
+                ),
+            ),
+            (
+                0,
+                t(
+                    Source::Table { table: dir_table },
+                    0.01,
+                    None,
+                    vel(dir_axis),
+                ),
+            ),
+            (
+                1,
+                t(Source::Constant { value: 5.15 }, 1.0, None, vel(Axis::X)),
+            ),
+            (
+                1,
+                t(Source::Constant { value: 3.0 }, 1.0, None, temp(1, 22.5)),
+            ),
+            (
+                1,
+                t(
+                    Source::Constant { value: 0.8 },
+                    -0.5,
+                    lever(None, 250.0),
+                    temp(0, 21.0),
+                ),
+            ),
+            (2, t(Source::Periodic { table: 1 }, -0.5, None, None)),
+            (
+                2,
+                t(
+                    Source::TimeTable { table: 0 },
+                    -4.0,
+                    lever(Some(Axis::Y), -20.0),
+                    None,
+                ),
+            ),
+            (
+                2,
+                t(Source::Constant { value: 6.05 }, 1.0, None, vel(Axis::Y)),
+            ),
+            (3, t(Source::Table2d { table: 0 }, 1.0, None, None)),
+        ];
+        let last = p.slaves.len() - 1;
+        for (s, term) in add {
+            p.slaves[s.min(last)].terms.push(term);
+        }
+        p
+    }
+}
+pub use format2::with_format2;

@@ -9,7 +9,7 @@ use gantrycomp::backend::templates::Templates;
 use gantrycomp::backend::twincat::{self, StOptions};
 use gantrycomp::core::machine::StDialect;
 use gantrycomp::plan::CompensationPlan;
-use gantrycomp_tests::{builtin, golden, random_plan};
+use gantrycomp_tests::{builtin, golden, random_plan, with_format2};
 
 /// The rest of `r` after a comment, pragma or string literal it opens.
 fn skip<'a>(r: &'a str, open: &str, close: &str) -> Option<&'a str> {
@@ -267,6 +267,12 @@ fn generated_st_has_no_unused_locals_and_no_constant_conditions() {
     ];
     for seed in 0..12 {
         cases.push((format!("random {seed}"), random_plan(seed).2, "Rnd".into()));
+    }
+    // With every kind of term of plan format 2.
+    for (case, plan, prefix) in cases.clone() {
+        if !case.starts_with("random") || case == "random 0" {
+            cases.push((format!("{case} format 2"), with_format2(&plan), prefix));
+        }
     }
     let mut bad = Vec::new();
     let mut scanned = 0;
