@@ -16,12 +16,7 @@
 //! leaves out).
 
 use gantrycomp::backend::twincat::Dialect;
-use gantrycomp::core::components::{Axis, Component};
-use gantrycomp::core::machine::CamInterpolation;
-use gantrycomp::plan::{
-    CompensationPlan, Input, Lever, PeriodicTable, PlanInputs, Source, Table2d, TemperatureInput,
-    Term, TimeTable,
-};
+use gantrycomp::plan::{CompensationPlan, Input, PlanInputs, Source, Term};
 use gantrycomp_runtime::{self as rt, Engine, Offsets, PlanView, Status};
 use gantrycomp_st_interp::{Frame, Program, Val};
 use gantrycomp_tests::{builtin, golden, with_format2};
