@@ -111,6 +111,12 @@ pub struct Table {
     /// as TwinCAT and Siemens hold a table's end values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measured_mm: Option<[f64; 2]>,
+    /// What the effects file's reversal and servo lag add to the fitted
+    /// curve before this inverse table was built, µm `[+, −]` (format 2;
+    /// absent without such effects): a backend that rebuilds the table
+    /// from the model's curves adds it too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effect_shift_um: Option<[f64; 2]>,
 }
 
 /// The reverse-direction arrays of a [`Table`] (same lengths as the forward ones).

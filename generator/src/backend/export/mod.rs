@@ -383,8 +383,22 @@ pub fn left_direction(
     }))
 }
 
-/// The slave's terms of two axis positions, left uncompensated.
+/// The slave's terms of two axis positions and of the effects file's
+/// inputs, left uncompensated.
 pub fn left_products(ctx: &RenderContext<'_>, s: &SlaveParts) -> Vec<Leftover> {
+    let effects = s.effect_terms.iter().map(|t| {
+        let (worst, at) = effect_term_max(ctx.plan, t, ctx.machine);
+        Leftover {
+            what: format!(
+                "{} (reads {}: no position table holds it)",
+                t.effect.as_deref().unwrap_or("effect term"),
+                effect_reads(ctx.plan, t)
+            ),
+            components: vec![t.component],
+            worst_um: worst,
+            at,
+        }
+    });
     s.products
         .iter()
         .map(|p| {
@@ -399,7 +413,76 @@ pub fn left_products(ctx: &RenderContext<'_>, s: &SlaveParts) -> Vec<Leftover> {
                 at: at_q(q),
             }
         })
+        .chain(effects)
         .collect()
+}
+
+/// What an effect term reads besides the positions, in words.
+fn effect_reads(plan: &crate::plan::CompensationPlan, t: &crate::plan::Term) -> String {
+    use crate::plan::{Input, Source};
+    let mut r = Vec::new();
+    match &t.input {
+        Some(Input::Velocity { axis }) => r.push(format!("the commanded velocity of {axis}")),
+        Some(Input::Temperature { sensor, .. }) => r.push(format!(
+            "temperature {}",
+            plan.temperatures
+                .get(*sensor)
+                .map_or("?", |s| s.name.as_str())
+        )),
+        None => {}
+    }
+    match t.source {
+        Source::Periodic { .. } => r.push("a periodic table of the screw lead".into()),
+        Source::Table2d { .. } => r.push("a 2-D table".into()),
+        Source::TimeTable { .. } => r.push("the time since power-on".into()),
+        _ => {}
+    }
+    r.join(" and ")
+}
+
+/// The largest size of an effect term over the machine's states (µm) and
+/// where: positions on an 11-point grid of each stroke, each axis at ± its
+/// largest feed, every temperature at the ends of its valid range, the
+/// time at power-on and long after (10⁶ s).
+fn effect_term_max(
+    plan: &crate::plan::CompensationPlan,
+    t: &crate::plan::Term,
+    machine: &Machine,
+) -> (f64, String) {
+    use crate::core::components::Axis;
+    use crate::plan::{PlanInputs, MAX_TEMPERATURES};
+    let grid = |a: Axis| {
+        let s = machine.axes.get(a).stroke_mm;
+        (0..=10).map(move |i| s * i as f64 / 10.0)
+    };
+    let (mut worst, mut at) = (0.0f64, String::new());
+    for x in grid(Axis::X) {
+        for y in grid(Axis::Y) {
+            for z in grid(Axis::Z) {
+                let mut inputs = PlanInputs::at(plan, [x, y, z]);
+                for sign in [1.0, -1.0] {
+                    for a in Axis::ALL {
+                        inputs.v_mm_min[a.index()] = sign * machine.axes.get(a).max_feed_mm_min;
+                        inputs.reverse[a.index()] = sign < 0.0;
+                    }
+                    for end in 0..2 {
+                        for (k, ti) in plan.temperatures.iter().enumerate().take(MAX_TEMPERATURES) {
+                            inputs.temp_c[k] = if end == 0 { ti.min_c } else { ti.max_c };
+                        }
+                        for t_on_s in [0.0, 1e6] {
+                            inputs.t_on_s = t_on_s;
+                            let v = plan.term_um_at(t, &inputs).abs();
+                            if v > worst {
+                                worst = v;
+                                at = at_q([x, y, z]);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+    (worst, at)
 }
 
 /// The mean of two direction curves.
