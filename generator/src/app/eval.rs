@@ -64,7 +64,8 @@ pub fn eval(req: &EvalRequest<'_>) -> Result<Evaluation> {
         // A settled cycle: the slew limit can reach any clamped offset.
         runtime.limits.max_step_um = 2.0 * runtime.limits.max_offset_um;
     }
-    let rows = positions::read(req.positions)?;
+    let names: Vec<String> = plan.temperatures.iter().map(|t| t.name.clone()).collect();
+    let rows = positions::read(req.positions, &names)?;
     let masters: Vec<usize> = runtime.slaves.iter().map(|s| s.master as usize).collect();
     let n = masters.len();
     let out = match req.path {
@@ -98,13 +99,16 @@ fn run<T: rt::Real>(
 ) -> Vec<EvalRow> {
     let mut engine = rt::Engine::new(view);
     let mut out = Vec::with_capacity(rows.len());
-    for (q, v) in rows {
+    for r in rows {
         if !sequence {
             engine = rt::Engine::new(view);
         }
-        let o = engine.cycle(q.map(&to), v.map(&to));
+        let x = rt::Inputs::new(r.q_mm.map(&to), r.v_mm_min.map(&to))
+            .with_temperatures(r.temp_c.map(&to))
+            .with_time_on(to(r.t_on_s));
+        let o = engine.cycle_with(&x);
         out.push(EvalRow {
-            q_mm: *q,
+            q_mm: r.q_mm,
             offsets_um: o.offsets_um[..slaves].iter().map(|x| x.to_f64()).collect(),
             status: o.status.0,
         });

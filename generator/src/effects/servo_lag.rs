@@ -111,7 +111,8 @@ impl Definition for Def {
         // r(dir) = dir·f_cal for curves per direction and the calibration's
         // mean of dir·f otherwise: −k·v/1000 + β·dir + C with k = −c and
         //   per direction: β = k·f_cal/1000 + c_d, C = 0;
-        //   pooled:        β = c_d, C = k·⟨dir·f⟩/1000 − c_d·⟨dir⟩.
+        //   pooled:        β = c_d, C = k·⟨dir·f⟩/1000 − c_d·⟨dir⟩;
+        // where the runs give no c_d, C goes into β (below).
         // The file's form −k·(v − sign(v)·f_ref)/1000 + offset has
         // f_ref = 1000·β/k.
         let coef_of = |label: &str| {
@@ -129,15 +130,25 @@ impl Definition for Def {
             let (Some(drive), Some(cv)) = (Drive::of_component(c), coef_of(l)) else {
                 continue;
             };
-            let cd = coef_of(&format!("{l} dir")).unwrap_or(0.0);
+            let cd = coef_of(&format!("{l} dir"));
             let k = -cv;
             if k == 0.0 {
                 continue;
             }
+            let c_d = cd.unwrap_or(0.0);
             let (beta, offset) = match ctx.sources.get(&c) {
-                Some(s) if s.directional => (k * s.feed_mm_min / 1000.0 + cd, 0.0),
-                Some(s) => (cd, k * s.mean_dir_feed_mm_min / 1000.0 - cd * s.mean_dir),
-                None => (cd, 0.0),
+                Some(s) if s.directional => (k * s.feed_mm_min / 1000.0 + c_d, 0.0),
+                Some(s) => (c_d, k * s.mean_dir_feed_mm_min / 1000.0 - c_d * s.mean_dir),
+                None => (c_d, 0.0),
+            };
+            // Without a direction column (the measured runs of this drive
+            // go one way) the data cannot tell a shared offset from the
+            // direction-signed part: a lag flips with the direction, so it
+            // is the latter (the calibration's feed in its direction).
+            let (beta, offset) = if cd.is_none() {
+                (beta + offset, 0.0)
+            } else {
+                (beta, offset)
             };
             out.push(super::file::Compensation::ServoLag {
                 drive,
