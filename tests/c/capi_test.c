@@ -39,3 +39,44 @@ int gc_c_test(const uint8_t *image, size_t len, float expect_x1_settled) {
     if (gc_engine_init(NULL, image, len) != GC_NULL) fail++;
     return fail;
 }
+
+/* A format-2 image (temperature, time, velocity, 2-D and periodic terms):
+ * settled offsets at a state with readings equal `expect_valid`; a failed
+ * sensor holds its last reading (GC_STATUS_INPUT_HELD, not a fault);
+ * without readings (gc_engine_cycle) the plan holds them too. */
+static gc_engine engine2;
+
+int gc_c_test_inputs(const uint8_t *image, size_t len, const float q[3], const float v[3],
+                     const float temp[GC_MAX_TEMPERATURES], float t_on_s,
+                     const float expect_valid[4]) {
+    int fail = 0;
+    float off[4];
+    uint16_t st = 0;
+    if (gc_engine_init(&engine2, image, len) != GC_OK) return 100;
+    for (int k = 0; k < 4000; k++) {
+        if (gc_engine_cycle_inputs(&engine2, q, v, temp, t_on_s, off, &st) != GC_OK) fail++;
+    }
+    for (int s = 0; s < 4; s++) {
+        if (fabsf(off[s] - expect_valid[s]) > 1e-3f) fail++;
+    }
+    if (st & GC_STATUS_INPUT_HELD) fail++;
+    float bad[GC_MAX_TEMPERATURES];
+    memcpy(bad, temp, sizeof bad);
+    bad[0] = NAN;
+    float held[4];
+    if (gc_engine_cycle_inputs(&engine2, q, v, bad, t_on_s, held, &st) != GC_OK) fail++;
+    if (!(st & GC_STATUS_INPUT_HELD) || (st & GC_STATUS_FAULT)) fail++;
+    for (int s = 0; s < 4; s++) {
+        if (fabsf(held[s] - off[s]) > 1e-6f) fail++;
+    }
+    bad[0] = 1000.0f; /* out of range */
+    if (gc_engine_cycle_inputs(&engine2, q, v, bad, t_on_s, held, &st) != GC_OK) fail++;
+    if (!(st & GC_STATUS_INPUT_HELD)) fail++;
+    if (gc_engine_cycle_inputs(&engine2, q, v, NULL, NAN, held, &st) != GC_OK) fail++;
+    if (!(st & GC_STATUS_INPUT_HELD)) fail++;
+    for (int s = 0; s < 4; s++) {
+        if (fabsf(held[s] - off[s]) > 1e-6f) fail++;
+    }
+    if (gc_engine_cycle(&engine2, q, v, held, &st) != GC_OK || !(st & GC_STATUS_INPUT_HELD)) fail++;
+    return fail;
+}
