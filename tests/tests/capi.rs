@@ -135,5 +135,8 @@ fn a_c_program_drives_a_format_2_plan_with_its_inputs() {
             o.offsets_um.as_ptr(),
         )
     };
-    assert_eq!(failed, 0, "{failed} checks failed in gc_c_test_inputs (tests/c/capi_test.c)");
+    assert_eq!(
+        failed, 0,
+        "{failed} checks failed in gc_c_test_inputs (tests/c/capi_test.c)"
+    );
 }

@@ -9,7 +9,11 @@ use std::path::Path;
 
 #[test]
 fn effects_statics_are_fresh() {
-    let fresh = rust_source(gantrycomp_tests::effects_plan(), &Templates::builtin().unwrap()).unwrap();
+    let fresh = rust_source(
+        gantrycomp_tests::effects_plan(),
+        &Templates::builtin().unwrap(),
+    )
+    .unwrap();
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("src/effects_plan.rs");
     if std::env::var_os("GANTRYCOMP_BLESS").is_some() {
         std::fs::write(&path, &fresh).unwrap();

@@ -260,7 +260,12 @@ fn multiplier(t: &Term, x: &PlanInputs) -> f64 {
 /// argument part of every table term (its steepest slope times its
 /// argument, times what multiplies it) and `bounds::input_rounding_um` of
 /// every input.
-fn path_bound(plan: &CompensationPlan, s: &gantrycomp::plan::Slave, x: &PlanInputs, eps: f64) -> f64 {
+fn path_bound(
+    plan: &CompensationPlan,
+    s: &gantrycomp::plan::Slave,
+    x: &PlanInputs,
+    eps: f64,
+) -> f64 {
     let terms: Vec<f64> = s.terms.iter().map(|t| plan.term_um_at(t, x)).collect();
     let sum_abs = terms.iter().map(|v| v.abs()).sum::<f64>() + terms.iter().sum::<f64>().abs();
     let mut argument = 0.0;
@@ -282,7 +287,8 @@ fn path_bound(plan: &CompensationPlan, s: &gantrycomp::plan::Slave, x: &PlanInpu
                 let h = p.lead_mm / p.values.len() as f64;
                 let mut closed = p.values.clone();
                 closed.push(p.values[0]);
-                let slope = steepest(&closed, h).max(p.slopes.iter().fold(0.0, |a, d| a.max(d.abs())));
+                let slope =
+                    steepest(&closed, h).max(p.slopes.iter().fold(0.0, |a, d| a.max(d.abs())));
                 (x.q_mm[p.master.index()] - p.origin_mm).abs() * slope
             }
             Source::Table2d { table } => {
@@ -315,13 +321,21 @@ fn path_bound(plan: &CompensationPlan, s: &gantrycomp::plan::Slave, x: &PlanInpu
         let value_lever = (source_value(plan, t, x) * t.gain * lever).abs();
         inputs += match &t.input {
             None => 0.0,
-            Some(Input::Velocity { axis }) => {
-                bounds::input_rounding_um(eps, value_lever * 1e-3, x.v_mm_min[axis.index()].abs(), 0.0)
-            }
+            Some(Input::Velocity { axis }) => bounds::input_rounding_um(
+                eps,
+                value_lever * 1e-3,
+                x.v_mm_min[axis.index()].abs(),
+                0.0,
+            ),
             Some(Input::Temperature {
                 sensor,
                 reference_c,
-            }) => bounds::input_rounding_um(eps, value_lever, x.temp_c[*sensor].abs(), reference_c.abs()),
+            }) => bounds::input_rounding_um(
+                eps,
+                value_lever,
+                x.temp_c[*sensor].abs(),
+                reference_c.abs(),
+            ),
         };
     }
     bounds::rounding_um(eps, sum_abs, s.terms.len(), argument) + inputs
@@ -348,7 +362,9 @@ fn states(
 ) -> (Inputs<f64>, PlanInputs) {
     let temp_c = [temp[0], temp[1], 0.0, 0.0];
     (
-        Inputs::new(q, v).with_temperatures(temp_c).with_time_on(t_on),
+        Inputs::new(q, v)
+            .with_temperatures(temp_c)
+            .with_time_on(t_on),
         PlanInputs {
             q_mm: q,
             v_mm_min: v,
@@ -373,13 +389,26 @@ fn the_effects_plan_has_every_format_2_part() {
     assert_eq!(p.tables_2d.len(), 1);
     assert_eq!(p.time_tables.len(), 1);
     assert_eq!(p.temperatures.len(), 2);
-    let inputs: Vec<&Input> = p.slaves.iter().flat_map(|s| &s.terms).filter_map(|t| t.input.as_ref()).collect();
+    let inputs: Vec<&Input> = p
+        .slaves
+        .iter()
+        .flat_map(|s| &s.terms)
+        .filter_map(|t| t.input.as_ref())
+        .collect();
     assert!(inputs.iter().any(|i| matches!(i, Input::Velocity { .. })));
-    assert!(inputs.iter().any(|i| matches!(i, Input::Temperature { .. })));
-    assert!(p.direction_dependent(), "servo lag's ±B0 gives reverse tables");
+    assert!(inputs
+        .iter()
+        .any(|i| matches!(i, Input::Temperature { .. })));
+    assert!(
+        p.direction_dependent(),
+        "servo lag's ±B0 gives reverse tables"
+    );
     // The committed statics are of this plan.
     let rp = RuntimePlan::from_plan(p).unwrap();
-    assert_eq!(rp.values.as_slice(), gantrycomp_tests::effects::plan::f64_path::PLAN.values);
+    assert_eq!(
+        rp.values.as_slice(),
+        gantrycomp_tests::effects::plan::f64_path::PLAN.values
+    );
     assert!(rp.check_card().is_ok(), "an axis card loads it");
 }
 
@@ -442,9 +471,16 @@ fn the_engine_holds_invalid_temperatures_and_times_as_the_reference_says() {
     let check = |o: &gantrycomp_runtime::Output<f64>, temp: [f64; 2], t_on: f64, held: bool| {
         let (_, pi) = states(q, v, temp, t_on, [false; 3]);
         for (k, s) in plan.slaves.iter().enumerate() {
-            let want = plan.offset_um_at(s, &pi).clamp(-plan.limits.max_offset_um, plan.limits.max_offset_um);
+            let want = plan
+                .offset_um_at(s, &pi)
+                .clamp(-plan.limits.max_offset_um, plan.limits.max_offset_um);
             let b = path_bound(plan, s, &pi, EPS64);
-            assert!((o.offsets_um[k] - want).abs() <= b, "{}: {} vs {want}", s.name, o.offsets_um[k]);
+            assert!(
+                (o.offsets_um[k] - want).abs() <= b,
+                "{}: {} vs {want}",
+                s.name,
+                o.offsets_um[k]
+            );
         }
         assert_eq!(o.status.has(gantrycomp_runtime::Status::INPUT_HELD), held);
         assert_eq!(o.error, None);
@@ -464,9 +500,17 @@ fn the_engine_holds_invalid_temperatures_and_times_as_the_reference_says() {
     // The velocity terms change sign with the velocity.
     let x = states(q, [-3000.0, 0.0, 0.0], [32.0, 28.0], 1000.0, [false; 3]).0;
     let back = e.cycle_with(&x);
-    let (_, pi) = states(q, [-3000.0, 0.0, 0.0], [32.0, 28.0], 1000.0, [true, false, false]);
+    let (_, pi) = states(
+        q,
+        [-3000.0, 0.0, 0.0],
+        [32.0, 28.0],
+        1000.0,
+        [true, false, false],
+    );
     let s = &plan.slaves[0];
-    assert!((back.offsets_um[0] - plan.offset_um_at(s, &pi)).abs() <= path_bound(plan, s, &pi, EPS64));
+    assert!(
+        (back.offsets_um[0] - plan.offset_um_at(s, &pi)).abs() <= path_bound(plan, s, &pi, EPS64)
+    );
 }
 
 #[test]
@@ -480,7 +524,10 @@ fn format_1_plan_and_image_stay_readable() {
     let image = std::fs::read(dir.join("plan.bin")).unwrap();
     assert_eq!(&image[4..6], &1u16.to_le_bytes());
     let fresh = builtin_plan();
-    assert_eq!(old.tables, fresh.tables, "the format-1 tables read as today's");
+    assert_eq!(
+        old.tables, fresh.tables,
+        "the format-1 tables read as today's"
+    );
     assert_eq!(old.slaves, fresh.slaves);
     let rp = RuntimePlan::from_plan(&old).unwrap();
     let mut buf = Box::new(PlanBuf::<f64, 16, 64, 2048>::new());
@@ -497,7 +544,10 @@ fn format_1_plan_and_image_stay_readable() {
         let b = from_image.raw_offsets(q, [false; 3], &mut scratch);
         assert_eq!(a, b, "at {q:?}");
         let q32 = q.map(|v| v as f32);
-        assert_eq!(view32.raw_offsets(q32, [false; 3], &mut s32), from_image32.raw_offsets(q32, [false; 3], &mut s32));
+        assert_eq!(
+            view32.raw_offsets(q32, [false; 3], &mut s32),
+            from_image32.raw_offsets(q32, [false; 3], &mut s32)
+        );
         for (k, s) in old.slaves.iter().enumerate() {
             let want = old.offset_um(s, q);
             assert!((a.0[k] - want).abs() <= 1e-9);
@@ -550,7 +600,11 @@ fn random_effects_plan(
             um_per_m_per_k: alpha,
             reference_c: 21.0,
             position_ref_mm: 300.0,
-            sensor: if own_sensor { Sensor::Drive(Drive::X2) } else { Sensor::Machine },
+            sensor: if own_sensor {
+                Sensor::Drive(Drive::X2)
+            } else {
+                Sensor::Machine
+            },
         },
         Compensation::ThermalWarmup {
             drive: Drive::Y,

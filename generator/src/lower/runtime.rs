@@ -300,7 +300,8 @@ impl Layout {
                     })
                 }
             };
-            if n < 2 || !(p.lead_mm > 0.0) || !p.lead_mm.is_finite() {
+            let positive = p.lead_mm > 0.0 && p.lead_mm.is_finite();
+            if n < 2 || !positive {
                 return Err(LoweringError::TableShape(p.name.clone()));
             }
             if arrays.iter().any(|a| a.len() != n) {
@@ -345,7 +346,8 @@ impl Layout {
         }
         let mut time_tables = Vec::new();
         for t in &plan.time_tables {
-            if t.values.len() < 2 || !(t.spacing_s > 0.0) || !t.spacing_s.is_finite() {
+            let positive = t.spacing_s > 0.0 && t.spacing_s.is_finite();
+            if t.values.len() < 2 || !positive {
                 return Err(LoweringError::TableShape(t.name.clone()));
             }
             let at = value_index(self.values.len())?;
