@@ -960,7 +960,7 @@ fn d12_eval_reads_only_plans_it_understands() {
     let v2 = write(
         &d,
         "v2.json",
-        &plan_text.replacen("\"format_version\": 1", "\"format_version\": 2", 1),
+        &plan_text.replacen("\"format_version\": 2", "\"format_version\": 3", 1),
     );
     let line = line_of(&plan_text, "  \"format_version\"");
     let o = run_in(&d, &["eval", "--plan", &v2, "--positions", &pos]);
@@ -968,8 +968,28 @@ fn d12_eval_reads_only_plans_it_understands() {
         &o,
         1,
         &[&format!(
-            "v2.json:{line}: `format_version`: format_version 2"
+            "v2.json:{line}: `format_version`: format_version 3"
         )],
+    );
+    // A format-1 plan reads; one with a format-2 part is refused.
+    let v1_text = plan_text.replacen("\"format_version\": 2", "\"format_version\": 1", 1);
+    let v1 = write(&d, "v1.json", &v1_text);
+    let o = run_in(&d, &["eval", "--plan", &v1, "--positions", &pos]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut p: serde_json::Value = serde_json::from_str(&v1_text).unwrap();
+    p["temperatures"] =
+        serde_json::json!([{"name": "MACHINE", "min_c": 0.0, "max_c": 60.0, "initial_c": 20.0}]);
+    let v1x_text = serde_json::to_string_pretty(&p).unwrap();
+    let v1x = write(&d, "v1x.json", &v1x_text);
+    let o = run_in(&d, &["eval", "--plan", &v1x, "--positions", &pos]);
+    let line = line_of(&v1x_text, "  \"format_version\"");
+    failed_with(
+        &o,
+        1,
+        &[
+            &format!("v1x.json:{line}: `format_version`"),
+            "write format_version 2",
+        ],
     );
     let bin = d.join("g/runtime/plan.bin").display().to_string();
     let o = run_in(&d, &["eval", "--plan", &bin, "--positions", &pos]);

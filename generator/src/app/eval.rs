@@ -174,8 +174,30 @@ fn read_plan(path: &Path) -> Result<CompensationPlan> {
             ))
         }
     }
-    serde_json::from_value(value)
-        .map_err(|e| Error::input(path, None, None, format!("not a compensation plan: {e}")))
+    let plan: CompensationPlan = serde_json::from_value(value)
+        .map_err(|e| Error::input(path, None, None, format!("not a compensation plan: {e}")))?;
+    // Format 1 has position terms only: a format-2 part in it is an edit
+    // that the version does not admit.
+    let format_2 = !plan.temperatures.is_empty()
+        || !plan.periodic_tables.is_empty()
+        || !plan.tables_2d.is_empty()
+        || !plan.time_tables.is_empty()
+        || plan
+            .slaves
+            .iter()
+            .flat_map(|s| &s.terms)
+            .any(|t| t.input.is_some() || t.effect.is_some());
+    if plan.format_version == 1 && format_2 {
+        return Err(Error::input(
+            path,
+            line_of("format_version"),
+            Some("format_version"),
+            "format_version 1 has no temperatures, periodic, 2-D or time tables or term \
+             inputs, but the plan has some (write format_version 2)"
+                .to_string(),
+        ));
+    }
+    Ok(plan)
 }
 
 impl fmt::Display for Evaluation {
