@@ -333,15 +333,25 @@ fn format_2(t: &mut Tally) {
     ] {
         t.check(name, ok);
     }
-    // A failed sensor holds its last reading.
+    // A failed sensor holds its last reading: the same outputs as an engine
+    // with the same history that reads the last valid temperature again
+    // (the slew limit moves both alike).
     let mut e = Engine::new(fx::f32_path::Compiled);
-    let good = e.cycle_with(&state(3));
+    let mut same_history = Engine::new(fx::f32_path::Compiled);
+    for _ in 0..3 {
+        e.cycle_with(&state(3));
+        same_history.cycle_with(&state(3));
+    }
     let mut bad = state(3);
     bad.temp_c[0] = f32::NAN;
     let held = e.cycle_with(&bad);
+    let good = same_history.cycle_with(&state(3));
     t.check(
         "format 2: a NaN temperature holds",
-        held.status.has(Status::INPUT_HELD) && held.error.is_none() && held.offsets_um == good.offsets_um,
+        held.status.has(Status::INPUT_HELD)
+            && !good.status.has(Status::INPUT_HELD)
+            && held.error.is_none()
+            && held.offsets_um == good.offsets_um,
     );
     // Cost of one f32 cycle of the effects plan.
     if let Ok(g) = fx::f32_path::view() {
