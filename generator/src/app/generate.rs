@@ -2,7 +2,8 @@
 //! every backend's files.
 
 use super::pipeline;
-use super::write::{write_files, Written};
+use super::pipeline::outliers;
+use super::write::{write_files, WriteOptions, Written};
 use crate::backend::export::{self, Report};
 use crate::backend::templates::Templates;
 use crate::core::error::{Error, Result};
@@ -34,6 +35,15 @@ pub struct GenerateRequest<'a> {
     /// The Structured Text dialect(s) of the PLC code; `None`: the
     /// machine's `plc.st_dialect`.
     pub st_dialect: Option<StDialect>,
+    /// Effects file whose compensation the plan adds (what `diagnose
+    /// --effects-out` wrote), replacing the machine's `[effects] file`;
+    /// `None`: the machine's, if any.
+    pub effects: Option<&'a Path>,
+    /// Drop a reading the outlier screen finds faulty (with a warning
+    /// naming it) instead of refusing the data.
+    pub drop_outliers: bool,
+    /// Replace files at the outputs' paths that no manifest lists.
+    pub force: bool,
 }
 
 /// What was generated: the model and plan, and where they went.
@@ -47,6 +57,9 @@ pub struct Generated {
     pub plan: CompensationPlan,
     /// Whether the machine builds reverse tables where the directions differ.
     pub direction_tables: bool,
+    /// The effects whose compensation the plan holds, in file order, with
+    /// the file they came from.
+    pub effects: Option<crate::effects::file::EffectsFile>,
     /// The files written.
     pub written: Written,
     /// What each controller export holds.
@@ -60,7 +73,10 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         Some(d) => Templates::from_dir(d)?,
         None => Templates::builtin()?,
     };
-    let mut planned = pipeline::load_and_plan_from(req.machine, req.measured, &req.read)?;
+    let inputs = pipeline::load_from(req.machine, req.measured, &req.read)?;
+    let effects = super::effects::load(req.machine, &inputs.machine, req.effects)?;
+    let mut planned =
+        inputs.plan_with_effects(req.read.warn, effects, outliers(req.drop_outliers))?;
     if let Some(names) = req.export {
         export::resolve(names).map_err(|e| Error::Usage(format!("--export: {e}")))?;
         planned.machine.export.controllers = names.to_vec();
@@ -74,12 +90,13 @@ pub fn generate(req: &GenerateRequest<'_>) -> Result<Generated> {
         .out
         .map(Path::to_path_buf)
         .unwrap_or_else(|| Path::new("out").join(&planned.machine.name));
-    let written = write_files(&dir, "generate", &files)?;
+    let written = write_files(&dir, "generate", &files, WriteOptions { force: req.force })?;
     Ok(Generated {
         machine: planned.machine.name,
         model: planned.model,
         plan: planned.plan,
         direction_tables: planned.machine.compensation.direction_tables,
+        effects: planned.effects,
         written,
         exports,
     })
@@ -127,6 +144,22 @@ impl fmt::Display for Generated {
                 "  left alone {} manifest entries that are not regular files inside the folder: {}",
                 self.written.refused.len(),
                 self.written.refused.join(", ")
+            )?;
+        }
+        if let Some(e) = &self.effects {
+            writeln!(
+                f,
+                "  effects of {}: {}",
+                e.path.display(),
+                if e.entries.is_empty() {
+                    "none".to_string()
+                } else {
+                    e.entries
+                        .iter()
+                        .map(|x| x.effect.summary())
+                        .collect::<Vec<_>>()
+                        .join("; ")
+                }
             )?;
         }
         for s in &plan.slaves {

@@ -5,7 +5,7 @@
 //! compiled in). Unknown keys and out-of-range values are errors naming the key.
 
 use crate::core::components::Axis;
-use crate::core::error::{Error, Result};
+use crate::core::error::{show, Error, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -54,6 +54,28 @@ pub struct Machine {
     /// Compensation tables exported for other controllers (optional).
     #[serde(default)]
     pub export: ExportSettings,
+    /// Effects beyond the calibrated model that the plan compensates
+    /// (optional).
+    #[serde(default, skip_serializing_if = "EffectsSettings::is_empty")]
+    pub effects: EffectsSettings,
+}
+
+/// `[effects]`: the effects file whose compensation `generate` adds to the
+/// plan (what `diagnose --effects-out` writes, reviewed by a human).
+#[derive(Debug, Clone, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EffectsSettings {
+    /// Path of the effects file, relative to the machine file's folder;
+    /// `generate --effects` replaces it. Default none.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub file: Option<std::path::PathBuf>,
+}
+
+impl EffectsSettings {
+    /// Whether no effects file is set.
+    pub fn is_empty(&self) -> bool {
+        self.file.is_none()
+    }
 }
 
 /// `[export]`: which controllers' compensation tables `generate` writes
@@ -474,25 +496,7 @@ fn validate_axis(
         )
     })?;
     if let Some(p) = &c.cam_positions_mm {
-        let ok = p.len() >= 2
-            && p.len() <= MAX_CAM_INTERVALS as usize + 1
-            && p.iter().all(|v| v.is_finite())
-            && p.windows(2).all(|w| w[0] < w[1])
-            && p[0] == 0.0
-            && p[p.len() - 1] == c.stroke_mm;
-        if !ok {
-            return Err(bad(
-                t,
-                "cam_positions_mm",
-                format!(
-                    "must be 2 … {} strictly ascending positions from 0 to the stroke {} mm \
-                     (got {} positions)",
-                    MAX_CAM_INTERVALS as usize + 1,
-                    c.stroke_mm,
-                    p.len()
-                ),
-            ));
-        }
+        check_cam_positions(p, c.stroke_mm).map_err(|m| bad(t, "cam_positions_mm", m))?;
     }
     if c.feeds_mm_min.len() > MAX_FEEDS {
         return Err(bad(
@@ -517,6 +521,55 @@ fn validate_axis(
                 ),
             ));
         }
+    }
+    Ok(())
+}
+
+/// A non-equidistant cam grid: 2 … `MAX_CAM_INTERVALS + 1` finite
+/// positions from 0 to the stroke, each step at least the finest
+/// equidistant spacing (`stroke / MAX_CAM_INTERVALS`, the bound of
+/// `cam_spacing_mm`). A step of 1e-300 mm is ascending in f64 but one
+/// position in the runtime's f32 (and in any controller's table): refused
+/// here at its key, not later by the runtime without one.
+fn check_cam_positions(p: &[f64], stroke_mm: f64) -> std::result::Result<(), String> {
+    let max_points = MAX_CAM_INTERVALS as usize + 1;
+    let shape = format!(
+        "must be 2 … {max_points} strictly ascending positions from 0 to the stroke {stroke_mm} mm"
+    );
+    if p.len() < 2 || p.len() > max_points {
+        return Err(format!("{shape} (got {} positions)", p.len()));
+    }
+    if let Some(i) = p.iter().position(|v| !v.is_finite()) {
+        return Err(format!("{shape} (position {} is {})", i + 1, p[i]));
+    }
+    if p[0] != 0.0 || p[p.len() - 1] != stroke_mm {
+        return Err(format!("{shape} (got {} … {} mm)", p[0], p[p.len() - 1]));
+    }
+    let min_step = stroke_mm / MAX_CAM_INTERVALS;
+    // Steps of exactly the finest spacing, computed as i·step, may round
+    // below it in the last bit.
+    let least = min_step * (1.0 - 1e-9);
+    if let Some(i) = p.windows(2).position(|w| !(w[1] - w[0] >= least)) {
+        let (a, b) = (p[i], p[i + 1]);
+        return Err(if b <= a {
+            format!(
+                "{shape}: position {} ({b} mm) does not follow position {} ({a} mm)",
+                i + 2,
+                i + 1
+            )
+        } else {
+            format!(
+                "positions {} and {} ({} and {} mm) are {} mm apart: every step must be at \
+                 least {} mm (the stroke / {MAX_CAM_INTERVALS}, the finest cam_spacing_mm), \
+                 else neighbouring points are one in the runtime's f32",
+                i + 1,
+                i + 2,
+                show(a),
+                show(b),
+                show(b - a),
+                show(min_step)
+            )
+        });
     }
     Ok(())
 }

@@ -40,15 +40,21 @@ pub(super) fn own_shifts(effects: &[Compensation]) -> BTreeMap<Component, [f64; 
     let mut out: BTreeMap<Component, [f64; 2]> = BTreeMap::new();
     for e in effects {
         let (drive, [f, r]) = match *e {
-            Compensation::Reversal { drive, b_um } => (drive, [0.5 * b_um, -0.5 * b_um]),
-            // The error's direction-signed part +sign(v)·k·f_ref/1000.
+            Compensation::Reversal {
+                drive,
+                b_um,
+                offset_um,
+            } => (drive, [offset_um + 0.5 * b_um, offset_um - 0.5 * b_um]),
+            // The error's direction-signed part +sign(v)·k·f_ref/1000 and
+            // what both directions share.
             Compensation::ServoLag {
                 drive,
                 um_per_m_min,
                 reference_feed_mm_min,
+                offset_um,
             } => {
                 let b0 = um_per_m_min * reference_feed_mm_min / 1000.0;
-                (drive, [b0, -b0])
+                (drive, [offset_um + b0, offset_um - b0])
             }
             _ => continue,
         };
@@ -99,15 +105,15 @@ fn term(component: Component, source: Source, gain: f64, effect: &Compensation) 
 }
 
 /// The components whose direct tables the effects read (built by the
-/// caller with the plan's other tables).
-pub(super) fn direct_tables(effects: &[Compensation]) -> Vec<Component> {
-    if effects
+/// caller with the plan's other tables), each with the index of the first
+/// effect that needs it.
+pub(super) fn direct_tables(effects: &[Compensation]) -> Vec<(usize, Component)> {
+    match effects
         .iter()
-        .any(|e| matches!(e, Compensation::RackingDriveDifference { .. }))
+        .position(|e| matches!(e, Compensation::RackingDriveDifference { .. }))
     {
-        vec![Component::EXX1, Component::EXX2]
-    } else {
-        Vec::new()
+        Some(i) => vec![(i, Component::EXX1), (i, Component::EXX2)],
+        None => Vec::new(),
     }
 }
 
@@ -121,7 +127,8 @@ pub(super) fn add_terms(
     temperature_range_c: [f64; 2],
     direct: &BTreeMap<Component, usize>,
 ) -> Result<()> {
-    for e in effects {
+    for (entry, e) in effects.iter().enumerate() {
+        let effect_err = |message: String| PlanError::Effect { entry, message };
         let terms: Vec<(&str, Term)> = match *e {
             Compensation::Reversal { .. } | Compensation::Abbe { .. } => Vec::new(),
             Compensation::ServoLag {
@@ -149,7 +156,8 @@ pub(super) fn add_terms(
                 position_ref_mm,
                 sensor,
             } => {
-                let index = temperature_input(plan, sensor, reference_c, temperature_range_c)?;
+                let index = temperature_input(plan, sensor, reference_c, temperature_range_c)
+                    .map_err(effect_err)?;
                 let mut t = term(
                     drive.component(),
                     Source::Constant {
@@ -184,7 +192,7 @@ pub(super) fn add_terms(
                 vec![(slave_name(drive), t)]
             }
             Compensation::ThermalRate { .. } => {
-                return Err(PlanError::Effect(
+                return Err(effect_err(
                     "thermal_drift of the rate form grows without end: a plan cannot hold it \
                      (give a temperature or a warm-up form)"
                         .into(),
@@ -235,7 +243,10 @@ pub(super) fn add_terms(
             Compensation::RackingDriveDifference { factor } => {
                 let index = |c: Component| {
                     direct.get(&c).copied().ok_or_else(|| {
-                        PlanError::Effect(format!("racking needs the direct table of {c}"))
+                        effect_err(format!(
+                            "racking as a multiple of the drive difference needs the calibrated \
+                             {c} (no data of it)"
+                        ))
                     })
                 };
                 let (e1, e2) = (index(Component::EXX1)?, index(Component::EXX2)?);
@@ -272,7 +283,7 @@ pub(super) fn add_terms(
         };
         for (name, t) in terms {
             let Some(s) = plan.slaves.iter_mut().find(|s| s.name == name) else {
-                return Err(PlanError::Effect(format!(
+                return Err(effect_err(format!(
                     "{} acts on drive {name}, which the plan has no slave for (no data of its \
                      positioning component)",
                     e.name()
@@ -291,15 +302,15 @@ fn temperature_input(
     sensor: Sensor,
     reference_c: f64,
     range_c: [f64; 2],
-) -> Result<usize> {
+) -> std::result::Result<usize, String> {
     let name = sensor.key().to_ascii_uppercase();
     if let Some(i) = plan.temperatures.iter().position(|t| t.name == name) {
         return Ok(i);
     }
     if plan.temperatures.len() == MAX_TEMPERATURES {
-        return Err(
-            PlanError::Effect(format!("more than {MAX_TEMPERATURES} temperature inputs")).into(),
-        );
+        return Err(format!(
+            "more than {MAX_TEMPERATURES} temperature inputs (the runtime's limit)"
+        ));
     }
     plan.temperatures.push(TemperatureInput {
         name,
@@ -502,14 +513,23 @@ mod tests {
             Compensation::Reversal {
                 drive: Drive::Y,
                 b_um: 3.0,
+                offset_um: 0.0,
             },
             Compensation::ServoLag {
                 drive: Drive::Y,
                 um_per_m_min: 2.0,
                 reference_feed_mm_min: 1500.0,
+                offset_um: 0.0,
             },
         ]);
         // B/2 = 1.5 plus B0 = 2·1500/1000 = 3 moving +; the negatives moving −.
         assert_eq!(s[&Component::EYY], [4.5, -4.5]);
+        let s = own_shifts(&[Compensation::Reversal {
+            drive: Drive::X2,
+            b_um: 3.0,
+            offset_um: -1.5,
+        }]);
+        // A forward calibration holds the + run: all of B moving −.
+        assert_eq!(s[&Component::EXX2], [0.0, -3.0]);
     }
 }
