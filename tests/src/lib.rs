@@ -244,11 +244,13 @@ pub fn effects_plan() -> &'static CompensationPlan {
                 drive: Drive::X1,
                 um_per_m_min: 4.9,
                 reference_feed_mm_min: 2000.0,
+                offset_um: 0.0,
             },
             Compensation::ServoLag {
                 drive: Drive::X2,
                 um_per_m_min: 6.0,
                 reference_feed_mm_min: 2000.0,
+                offset_um: 0.0,
             },
             Compensation::ThermalTemperature {
                 drive: Drive::X1,

@@ -594,6 +594,7 @@ fn random_effects_plan(
             drive: lag,
             um_per_m_min: k_um_per_m_min,
             reference_feed_mm_min: 2000.0,
+            offset_um: 0.0,
         },
         Compensation::ThermalTemperature {
             drive: Drive::X2,
