@@ -17,6 +17,10 @@
 //! down towards 0, so the test asserts a positive shrink in every case and
 //! 30 % on the median of each kind.
 
+// The outlier screen drops what it flags (as `--drop-outliers`), both plans
+// alike: it flags one reading of the truth's racking-06 calibration (EYZ at
+// z = 400 mm, line 146), which is not what this test is about.
+use gantrycomp::analysis::screen::OutlierPolicy;
 use gantrycomp::app::diagnose::effects_file;
 use gantrycomp::app::pipeline::{Inputs, Planned};
 use gantrycomp::core::components::{Axis, Component};
@@ -173,10 +177,10 @@ fn shrink_pct(c: &Campaign) -> (f64, String) {
     };
     let without = inputs
         .clone()
-        .plan()
+        .plan_with(&|_| {}, OutlierPolicy::Drop)
         .unwrap_or_else(|e| panic!("{}: {e}", c.name));
     let with = inputs
-        .plan_with_effects(&|_| {}, Some(file), Default::default())
+        .plan_with_effects(&|_| {}, Some(file), OutlierPolicy::Drop)
         .unwrap_or_else(|e| panic!("{}: {e}", c.name));
     let Expect::Effect { components, .. } = &c.expect else {
         panic!("{}: not a case with an effect", c.name);
