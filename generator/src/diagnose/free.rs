@@ -7,6 +7,7 @@ use super::lsq;
 use super::{threshold, ALPHA};
 use crate::core::components::Component;
 use crate::effects::{Obs, Rows};
+use nalgebra::DVector;
 use std::collections::BTreeMap;
 
 /// Free descriptions of the gap, per measured component: an offset against
@@ -56,6 +57,14 @@ pub(super) fn free_descriptions(
     };
     for (c, idx) in &comps {
         let mut best: Option<Best> = None;
+        let mut consider = |delta: f64, rank: usize, alpha: f64, what: String| {
+            if rank > 0 && delta > threshold(rank as f64, df_sigma, alpha) {
+                let gain = delta - rank as f64;
+                if best.as_ref().is_none_or(|b| gain > b.0) {
+                    best = Some((gain, delta, rank, what));
+                }
+            }
+        };
         for (rows, k, what) in component_descriptions(obs, sd, idx) {
             if k == 0 {
                 continue;
@@ -65,26 +74,19 @@ pub(super) fn free_descriptions(
             }
             let cand = problem.candidate(&rows, k);
             let sol = problem.solve(Some(&cand), None);
-            let delta = rss_base - sol.objective;
-            if sol.rank > 0 && delta > threshold(sol.rank as f64, df_sigma, alpha) {
-                let gain = delta - sol.rank as f64;
-                if best.as_ref().is_none_or(|b| gain > b.0) {
-                    best = Some((gain, delta, sol.rank, what.to_string()));
-                }
-            }
+            consider(rss_base - sol.objective, sol.rank, alpha, what.to_string());
         }
-        if let Some((delta, t0, breaks)) = datum_change(problem, obs, sd, idx, rss_base) {
-            if delta > threshold(1.0, df_sigma, alpha / breaks.max(1) as f64) {
-                let gain = delta - 1.0;
-                if best.as_ref().is_none_or(|b| gain > b.0) {
-                    best = Some((
-                        gain,
-                        delta,
-                        1,
-                        format!("a datum change between runs (at t = {t0:.0} s)"),
-                    ));
-                }
-            }
+        // An offset per run: as many columns as runs, eliminated run by run.
+        let runs = RunSums::new(problem, obs, sd, idx);
+        let (objective, rank) = problem.solve_groups(&runs.sums);
+        consider(rss_base - objective, rank, alpha, "an offset per run".into());
+        if let Some((delta, t0, breaks)) = datum_change(problem, &runs, rss_base) {
+            consider(
+                delta,
+                1,
+                alpha / breaks.max(1) as f64,
+                format!("a datum change between runs (at t = {t0:.0} s)"),
+            );
         }
         if let Some((gain, delta, rank, what)) = best {
             free.any = true;
@@ -96,20 +98,13 @@ pub(super) fn free_descriptions(
 }
 
 /// The fixed descriptions of the gap of one component (points `idx`,
-/// ascending): a datum offset, an offset per run and a shape along its own
-/// positions, each as (rows scaled by 1/σ, columns, what).
+/// ascending): a datum offset and a shape along its own positions, each as
+/// (rows scaled by 1/σ, columns, what).
 fn component_descriptions(
     obs: &[Obs],
     sd: &[f64],
     idx: &[usize],
-) -> [(Rows, usize, &'static str); 3] {
-    // Offsets per run.
-    let mut run_col: BTreeMap<usize, usize> = BTreeMap::new();
-    for &i in idx {
-        let k = run_col.len();
-        run_col.entry(obs[i].run).or_insert(k);
-    }
-    let mut offsets = Rows::default();
+) -> [(Rows, usize, &'static str); 2] {
     let mut datum = Rows::default();
     // Shape over the component's own positions.
     let mut xs: Vec<f64> = idx.iter().map(|&i| obs[i].own_pos_mm()).collect();
@@ -122,7 +117,6 @@ fn component_descriptions(
     for (i, (o, s)) in obs.iter().zip(sd).enumerate() {
         if next < idx.len() && idx[next] == i {
             next += 1;
-            offsets.push(run_col[&o.run], 1.0 / s);
             datum.push(0, 1.0 / s);
             if let Some(sp) = &spline {
                 let (j, b) = sp.basis(o.own_pos_mm());
@@ -131,13 +125,11 @@ fn component_descriptions(
                 }
             }
         }
-        offsets.end_row();
         datum.end_row();
         shape.end_row();
     }
     [
         (datum, 1, "an offset"),
-        (offsets, run_col.len(), "an offset per run"),
         (
             shape,
             spline.as_ref().map_or(0, |s| s.len()),
@@ -146,46 +138,119 @@ fn component_descriptions(
     ]
 }
 
-/// A datum change between two runs of one component (points `idx`,
-/// ascending): one offset for every run from a time on, the time searched
-/// over the runs' starts. The best as (drop of the objective in units of
-/// σ², the time s, the number of times searched).
+/// The runs of one component as groups of an indicator design: each
+/// run's sums against the baseline, in order of start time, and the
+/// distinct start times, s, with the index of the first run at each.
+struct RunSums {
+    sums: Vec<lsq::GroupSum>,
+    times: Vec<(f64, usize)>,
+}
+
+impl RunSums {
+    /// The runs of the points `idx` (ascending) of one component.
+    fn new(problem: &lsq::Problem, obs: &[Obs], sd: &[f64], idx: &[usize]) -> RunSums {
+        let mut col: BTreeMap<usize, usize> = BTreeMap::new();
+        let mut start_s: Vec<f64> = Vec::new();
+        let mut group = vec![usize::MAX; obs.len()];
+        for &i in idx {
+            let k = *col.entry(obs[i].run).or_insert_with(|| {
+                start_s.push(f64::INFINITY);
+                start_s.len() - 1
+            });
+            start_s[k] = start_s[k].min(obs[i].time_s);
+            group[i] = k;
+        }
+        // Groups numbered in order of start time.
+        let mut order: Vec<usize> = (0..start_s.len()).collect();
+        order.sort_by(|&a, &b| start_s[a].total_cmp(&start_s[b]));
+        let mut rank = vec![0; order.len()];
+        for (r, &g) in order.iter().enumerate() {
+            rank[g] = r;
+        }
+        let sums = problem.group_sums(start_s.len(), |i| {
+            (group[i] != usize::MAX).then(|| (rank[group[i]], 1.0 / sd[i]))
+        });
+        let mut times: Vec<(f64, usize)> = Vec::new();
+        for (r, &g) in order.iter().enumerate() {
+            if times.last().is_none_or(|l| l.0 < start_s[g]) {
+                times.push((start_s[g], r));
+            }
+        }
+        RunSums { sums, times }
+    }
+
+    /// The sums of every run from break `b` on (`b` ≥ 1 indexes
+    /// [`RunSums::times`]), for each break of `breaks` taken from the
+    /// last backwards, given to `f`.
+    fn suffixes(
+        &self,
+        m0: usize,
+        breaks: impl Iterator<Item = usize>,
+        mut f: impl FnMut(usize, &DVector<f64>, f64, f64),
+    ) {
+        let mut c = DVector::<f64>::zeros(m0);
+        let (mut d, mut e) = (0.0, 0.0);
+        let mut next = self.sums.len();
+        for b in breaks {
+            let from = self.times[b].1;
+            while next > from {
+                next -= 1;
+                let s = &self.sums[next];
+                for &(j, v) in &s.b {
+                    c[j as usize] += v;
+                }
+                d += s.d;
+                e += s.e;
+            }
+            f(b, &c, d, e);
+        }
+    }
+}
+
+/// Breaks evaluated in full when there are no more; with more, about this
+/// many evenly spaced first, then every break next to the best of those.
+const DATUM_COARSE: usize = 256;
+
+/// A datum change between two runs of one component: one offset for every
+/// run from a time on, the time searched over the runs' starts. The best
+/// as (drop of the objective in units of σ², the time s, the number of
+/// times searched). Linear in the points: the runs' sums are added up
+/// from the last start backwards, and each break tried costs one solve of
+/// the baseline's size (at most about 3·[`DATUM_COARSE`] of them).
 fn datum_change(
     problem: &lsq::Problem,
-    obs: &[Obs],
-    sd: &[f64],
-    idx: &[usize],
+    runs: &RunSums,
     rss_base: f64,
 ) -> Option<(f64, f64, usize)> {
-    let mut run_start: BTreeMap<usize, f64> = BTreeMap::new();
-    for &i in idx {
-        let e = run_start.entry(obs[i].run).or_insert(f64::INFINITY);
-        *e = e.min(obs[i].time_s);
+    let n = runs.times.len();
+    let breaks = n.saturating_sub(1);
+    if breaks == 0 {
+        return None;
     }
-    let mut times: Vec<f64> = run_start.values().copied().collect();
-    times.sort_by(f64::total_cmp);
-    let breaks = times.len().saturating_sub(1);
-    let mut step_best: Option<(f64, f64)> = None; // (delta, time)
-    for &t0 in times.iter().skip(1) {
-        let mut rows = Rows::default();
-        let mut next = 0;
-        for (i, (o, s)) in obs.iter().zip(sd).enumerate() {
-            if next < idx.len() && idx[next] == i {
-                next += 1;
-                if run_start[&o.run] >= t0 {
-                    rows.push(0, 1.0 / s);
-                }
-            }
-            rows.end_row();
+    let step = breaks.div_ceil(DATUM_COARSE).max(1);
+    let mut best: Option<(f64, usize)> = None;
+    let try_break = |best: &mut Option<(f64, usize)>, b: usize, c: &DVector<f64>, d, e| {
+        let (objective, rank) = problem.solve_column(c, d, e);
+        let delta = rss_base - objective;
+        if rank > 0 && best.is_none_or(|x| delta > x.0) {
+            *best = Some((delta, b));
         }
-        let cand = problem.candidate(&rows, 1);
-        let sol = problem.solve(Some(&cand), None);
-        let delta = rss_base - sol.objective;
-        if sol.rank > 0 && step_best.as_ref().is_none_or(|b| delta > b.0) {
-            step_best = Some((delta, t0));
+    };
+    let m0 = problem.columns();
+    runs.suffixes(m0, (1..n).rev(), |b, c, d, e| {
+        if (b - 1) % step == 0 {
+            try_break(&mut best, b, c, d, e);
         }
+    });
+    if step > 1 {
+        // Every break between the neighbours of the best coarse one.
+        let b0 = best.map_or(1, |x| x.1);
+        let (lo, hi) = (b0.saturating_sub(step).max(1), (b0 + step).min(n - 1));
+        runs.suffixes(m0, (lo..=hi).rev(), |b, c, d, e| {
+            try_break(&mut best, b, c, d, e)
+        });
     }
-    step_best.map(|(delta, t0)| (delta, t0, breaks))
+    best.map(|(delta, b)| (delta, runs.times[b].0, breaks))
 }
 
 /// The components an effect acts on: where its fitted contribution is at

@@ -10,6 +10,7 @@
 
 use crate::effects::Rows;
 use nalgebra::{DMatrix, DVector};
+use std::collections::BTreeMap;
 
 /// The baseline part of the problem.
 pub struct Problem {
@@ -39,6 +40,38 @@ pub struct Candidate {
     c: Vec<DMatrix<f64>>,
     d: Vec<DMatrix<f64>>,
     e: Vec<DVector<f64>>,
+}
+
+/// The sums of one group's indicator column against the baseline (see
+/// [`Problem::group_sums`]).
+#[derive(Debug, Clone, Default)]
+pub struct GroupSum {
+    /// Σ rows·v over the group's points, sparse (baseline column, value).
+    pub b: Vec<(u32, f64)>,
+    /// Σ v².
+    pub d: f64,
+    /// Σ v·r.
+    pub e: f64,
+}
+
+/// `G⁻¹v` for a symmetric positive (semi-)definite `G`: Cholesky, else the
+/// pseudo-inverse by eigenvalues (directions without information get no
+/// coefficient).
+fn solve_spd(g: DMatrix<f64>, v: &DVector<f64>) -> DVector<f64> {
+    if let Some(ch) = g.clone().cholesky() {
+        return ch.solve(v);
+    }
+    let g = (&g + g.transpose()) * 0.5;
+    let eig = g.symmetric_eigen();
+    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let mut x = DVector::<f64>::zeros(v.len());
+    for (j, &ev) in eig.eigenvalues.iter().enumerate() {
+        if ev > 1e-12 * top.max(1e-300) {
+            let u = eig.eigenvectors.column(j);
+            x += u * (u.dot(v) / ev);
+        }
+    }
+    x
 }
 
 /// A solution.
@@ -220,6 +253,92 @@ impl Problem {
         }
     }
 
+    /// The sums of an indicator design over groups of points: point `i`
+    /// belongs to group `group_of(i)` (if any) with feature `v` (scaled
+    /// by 1/σ like the rows). Linear in the points; each group keeps only
+    /// the baseline columns its points touch.
+    pub fn group_sums(
+        &self,
+        groups: usize,
+        group_of: impl Fn(usize) -> Option<(usize, f64)>,
+    ) -> Vec<GroupSum> {
+        let mut out: Vec<GroupSum> = (0..groups).map(|_| GroupSum::default()).collect();
+        let mut dense: Vec<BTreeMap<u32, f64>> = vec![BTreeMap::new(); groups];
+        for i in 0..self.r.len() {
+            let Some((g, v)) = group_of(i) else { continue };
+            if v == 0.0 || !v.is_finite() {
+                continue;
+            }
+            let s = &mut out[g];
+            s.d += v * v;
+            s.e += v * self.r[i];
+            for &(a, va) in self.rows.row(i) {
+                *dense[g].entry(a).or_insert(0.0) += va * v;
+            }
+        }
+        for (s, m) in out.iter_mut().zip(dense) {
+            s.b = m.into_iter().collect();
+        }
+        out
+    }
+
+    /// The fit on all points with one free coefficient per group of
+    /// `groups` (an offset per run, say): the groups' coefficients are
+    /// eliminated first (each is one point average), so that the cost is
+    /// linear in the points and in the groups, never quadratic. Returns
+    /// the objective and the number of groups that have points.
+    pub fn solve_groups(&self, groups: &[GroupSum]) -> (f64, usize) {
+        let mut g = self.g_total.clone();
+        let mut gv = self.gv_total.clone();
+        let mut rr = self.rr_total;
+        let mut rank = 0;
+        for s in groups.iter().filter(|s| s.d > 1e-300) {
+            rank += 1;
+            for &(a, va) in &s.b {
+                gv[a as usize] -= va * s.e / s.d;
+                for &(b, vb) in &s.b {
+                    g[(a as usize, b as usize)] -= va * vb / s.d;
+                }
+            }
+            rr -= s.e * s.e / s.d;
+        }
+        let x = solve_spd(g, &gv);
+        (rr - gv.dot(&x), rank)
+    }
+
+    /// The fit on all points with one more column whose sums against the
+    /// baseline are `c` (Σ rows·v), `d` (Σ v²) and `e` (Σ v·r): objective
+    /// and rank (0 when the column is empty or within the baseline's).
+    pub fn solve_column(&self, c: &DVector<f64>, d: f64, e: f64) -> (f64, usize) {
+        let base = self.base();
+        let gc = match &self.chol_total {
+            Some(ch) => ch.solve(c),
+            None => solve_spd(self.g_total.clone(), c),
+        };
+        let s = d - c.dot(&gc);
+        let t = e - c.dot(&base.0);
+        if s > 1e-12 && s > 1e-9 * d {
+            (base.1 - t * t / s, 1)
+        } else {
+            (base.1, 0)
+        }
+    }
+
+    /// The baseline alone on all points: its coefficients and objective.
+    fn base(&self) -> (DVector<f64>, f64) {
+        let x = match &self.chol_total {
+            Some(ch) => ch.solve(&self.gv_total),
+            None => solve_spd(self.g_total.clone(), &self.gv_total),
+        };
+        let obj = self.rr_total - self.gv_total.dot(&x);
+        (x, obj)
+    }
+
+    /// Number of baseline columns.
+    pub fn columns(&self) -> usize {
+        self.m0
+    }
+
     /// The baseline's prediction at point `i` (scaled by 1/σ).
     pub fn predict_base(&self, i: usize, c0: &DVector<f64>) -> f64 {
         self.rows
@@ -284,5 +403,55 @@ mod tests {
             assert!((s.objective - rss).abs() < 1e-9);
             assert_eq!(s.rank, 1);
         }
+    }
+
+    #[test]
+    fn groups_and_columns_equal_the_dense_fit() {
+        // A baseline of two columns with a prior, points in 5 groups; an
+        // offset per group and one column over groups 2…4 solved densely
+        // and by elimination give the same objective.
+        let n = 23;
+        let mut base = Rows::default();
+        let mut per_group = Rows::default();
+        let mut tail = Rows::default();
+        let group = |i: usize| i % 5;
+        let mut r = Vec::new();
+        for i in 0..n {
+            let x = i as f64 / n as f64;
+            base.push(0, 1.0 + 0.1 * x);
+            base.push(1, x * x - 0.3);
+            base.end_row();
+            let w = 1.0 + 0.05 * (i % 3) as f64;
+            per_group.push(group(i), w);
+            per_group.end_row();
+            if group(i) >= 2 {
+                tail.push(0, w);
+            }
+            tail.end_row();
+            r.push((i as f64 * 1.7).sin() + 0.3 * group(i) as f64);
+        }
+        let mut prior = DMatrix::zeros(2, 2);
+        prior[(0, 0)] = 2.0;
+        prior[(1, 1)] = 0.5;
+        let folds: Vec<usize> = (0..n).map(|i| i % 3).collect();
+        let p = Problem::new(2, base, r, prior, folds, 3);
+        let dense = p.solve(Some(&p.candidate(&per_group, 5)), None);
+        let sums = p.group_sums(5, |i| Some((group(i), 1.0 + 0.05 * (i % 3) as f64)));
+        let (obj, rank) = p.solve_groups(&sums);
+        assert!((obj - dense.objective).abs() < 1e-9, "{obj} {}", dense.objective);
+        assert_eq!(rank, 5);
+        let dense = p.solve(Some(&p.candidate(&tail, 1)), None);
+        let mut c = DVector::zeros(2);
+        let (mut d, mut e) = (0.0, 0.0);
+        for s in &sums[2..] {
+            for &(j, v) in &s.b {
+                c[j as usize] += v;
+            }
+            d += s.d;
+            e += s.e;
+        }
+        let (obj, rank) = p.solve_column(&c, d, e);
+        assert!((obj - dense.objective).abs() < 1e-9);
+        assert_eq!(rank, 1);
     }
 }
