@@ -181,6 +181,115 @@ fn angular(rng: &mut Rng, stroke_mm: f64, step_mm: f64) -> Curve {
     }
 }
 
+/// Strokes of the [`Geometry::Wide`] machine (X, Y, Z), mm.
+pub const WIDE_STROKE_MM: [f64; 3] = [3000.0, 1600.0, 400.0];
+/// Drive spacing `L` of the [`Geometry::Wide`] machine, mm.
+pub const WIDE_DRIVE_SPACING_MM: f64 = 2000.0;
+/// Drive centre `y_c` of the [`Geometry::Wide`] machine, mm.
+pub const WIDE_DRIVE_CENTRE_Y_MM: f64 = 800.0;
+
+/// The machine family of a case.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Geometry {
+    /// Strokes, steps and drive spacing drawn per case (X 1000–3200 mm,
+    /// Y 500–1400 mm, Z 160–600 mm).
+    Varied,
+    /// One fixed gantry: 3000 × 1600 × 400 mm, drives 2000 mm apart
+    /// (`y_c` = 800 mm), steps drawn per case.
+    Wide,
+}
+
+impl Geometry {
+    /// Both, in suite order.
+    pub const ALL: [Geometry; 2] = [Geometry::Varied, Geometry::Wide];
+
+    /// `varied` or `wide` (the `geometry` of `expect.json`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Geometry::Varied => "varied",
+            Geometry::Wide => "wide",
+        }
+    }
+
+    /// The geometry of a name from [`Geometry::name`].
+    pub fn from_name(s: &str) -> Option<Geometry> {
+        Geometry::ALL.into_iter().find(|g| g.name() == s)
+    }
+}
+
+/// Calibration steps of an axis of the wide machine: divisors of the stroke
+/// (8–32 intervals), multiples of the screw lead when the axis has one.
+/// Callers pick leads that leave at least one.
+pub fn wide_steps(axis: Axis, lead_mm: Option<f64>) -> Vec<f64> {
+    let opts: &[f64] = match axis {
+        Axis::X => &[100.0, 120.0, 125.0, 150.0, 200.0, 250.0],
+        Axis::Y => &[50.0, 64.0, 80.0, 100.0, 160.0],
+        Axis::Z => &[20.0, 25.0, 40.0, 50.0],
+    };
+    let whole = |v: f64| (v - v.round()).abs() < 1e-9;
+    opts.iter()
+        .copied()
+        .filter(|s| whole(WIDE_STROKE_MM[axis.index()] / s))
+        .filter(|s| lead_mm.is_none_or(|p| whole(s / p)))
+        .collect()
+}
+
+/// Feeds per axis: 4–6 equally spaced up to the fastest the engineer tries;
+/// the calibration at one of the slower half.
+fn draw_feeds(rng: &mut Rng) -> ([Vec<f64>; 3], [f64; 3]) {
+    let feeds = |rng: &mut Rng, max: f64| {
+        let n = rng.int(4, 6);
+        let f: Vec<f64> = (1..=n)
+            .map(|k| (max * k as f64 / n as f64 / 100.0).round() * 100.0)
+            .collect();
+        let cal = f[rng.int(0, n / 2 - 1)];
+        (f, cal)
+    };
+    let max = [
+        rng.pick(&[6000.0, 8000.0, 10000.0, 12000.0]),
+        rng.pick(&[6000.0, 8000.0, 10000.0]),
+        rng.pick(&[2000.0, 3000.0, 4000.0]),
+    ];
+    let (x_feeds, x_cal) = feeds(rng, max[0]);
+    let (y_feeds, y_cal) = feeds(rng, max[1]);
+    let (z_feeds, z_cal) = feeds(rng, max[2]);
+    ([x_feeds, y_feeds, z_feeds], [x_cal, y_cal, z_cal])
+}
+
+/// Positions of the other axes in calibration runs: 0 or a grid point near
+/// mid-travel for X and Y, the top (0) for Z.
+fn draw_reference(rng: &mut Rng, stroke_mm: [f64; 3], step_mm: [f64; 3]) -> [f64; 3] {
+    let mid = |a: usize| step_mm[a] * (stroke_mm[a] / step_mm[a] / 2.0).round();
+    [
+        if rng.chance(0.5) { 0.0 } else { mid(0) },
+        if rng.chance(0.5) { 0.0 } else { mid(1) },
+        0.0,
+    ]
+}
+
+/// The curves of [`CURVE_COMPONENTS`]; angular tables have their knots in
+/// units of `angular_step_mm`.
+fn draw_curves(
+    rng: &mut Rng,
+    stroke_mm: [f64; 3],
+    step_mm: [f64; 3],
+    angular_step_mm: [f64; 3],
+) -> Vec<Curve> {
+    CURVE_COMPONENTS
+        .iter()
+        .map(|(name, axis)| {
+            let a = axis.index();
+            if is_angular(name) {
+                angular(rng, stroke_mm[a], angular_step_mm[a])
+            } else if name.len() == 3 && name.as_bytes()[1] != name.as_bytes()[2] {
+                straightness(rng, stroke_mm[a])
+            } else {
+                positioning(rng, stroke_mm[a], step_mm[a])
+            }
+        })
+        .collect()
+}
+
 /// Geometry, conditions and error curves of one simulated machine.
 #[derive(Debug, Clone)]
 pub struct Truth {
@@ -188,6 +297,9 @@ pub struct Truth {
     pub stroke_mm: [f64; 3],
     /// Calibration target spacing per axis, mm.
     pub step_mm: [f64; 3],
+    /// Calibration target spacing of the angular components per axis, mm
+    /// (a whole multiple of `step_mm`; coarser in the field style).
+    pub angular_step_mm: [f64; 3],
     /// `L`: spacing of the two X drives along Y, mm.
     pub drive_spacing_mm: f64,
     /// `y_c`: Y midway between the drives, mm.
@@ -226,54 +338,20 @@ impl Truth {
         ];
         let drive_spacing_mm = (stroke_mm[1] + rng.range(100.0, 400.0)).round();
         let drive_centre_y_mm = (0.5 * stroke_mm[1] + rng.range(-50.0, 50.0)).round();
-        // Feeds: 4–6 equally spaced up to the fastest the engineer tries; the
-        // calibration at one of the slower half.
-        let feeds = |rng: &mut Rng, max: f64| {
-            let n = rng.int(4, 6);
-            let f: Vec<f64> = (1..=n)
-                .map(|k| (max * k as f64 / n as f64 / 100.0).round() * 100.0)
-                .collect();
-            let cal = f[rng.int(0, n / 2 - 1)];
-            (f, cal)
-        };
-        let max = [
-            rng.pick(&[6000.0, 8000.0, 10000.0, 12000.0]),
-            rng.pick(&[6000.0, 8000.0, 10000.0]),
-            rng.pick(&[2000.0, 3000.0, 4000.0]),
-        ];
-        let (x_feeds, x_cal) = feeds(rng, max[0]);
-        let (y_feeds, y_cal) = feeds(rng, max[1]);
-        let (z_feeds, z_cal) = feeds(rng, max[2]);
-        let cal_feed_mm_min = [x_cal, y_cal, z_cal];
-        let mid = |a: usize| step_mm[a] * (stroke_mm[a] / step_mm[a] / 2.0).round();
-        let reference_mm = [
-            if rng.chance(0.5) { 0.0 } else { mid(0) },
-            if rng.chance(0.5) { 0.0 } else { mid(1) },
-            0.0,
-        ];
+        let (feeds_mm_min, cal_feed_mm_min) = draw_feeds(rng);
+        let reference_mm = draw_reference(rng, stroke_mm, step_mm);
         let noise_um = rng.range(0.1, 0.5);
         let noise_urad = noise_um * rng.range(1.5, 3.0);
         let cal_temp_c = (rng.range(19.5, 21.0) * 10.0).round() / 10.0;
-        let curves = CURVE_COMPONENTS
-            .iter()
-            .map(|(name, axis)| {
-                let a = axis.index();
-                if is_angular(name) {
-                    angular(rng, stroke_mm[a], step_mm[a])
-                } else if name.len() == 3 && name.as_bytes()[1] != name.as_bytes()[2] {
-                    straightness(rng, stroke_mm[a])
-                } else {
-                    positioning(rng, stroke_mm[a], step_mm[a])
-                }
-            })
-            .collect();
+        let curves = draw_curves(rng, stroke_mm, step_mm, step_mm);
         let squareness_urad = [0; 3].map(|_| rng.sign() * rng.range(5.0, 30.0));
         Truth {
             stroke_mm,
             step_mm,
+            angular_step_mm: step_mm,
             drive_spacing_mm,
             drive_centre_y_mm,
-            feeds_mm_min: [x_feeds, y_feeds, z_feeds],
+            feeds_mm_min,
             cal_feed_mm_min,
             reference_mm,
             noise_um,
@@ -282,6 +360,88 @@ impl Truth {
             curves,
             squareness_urad,
         }
+    }
+
+    /// A machine of the field style: the geometry's strokes, linear noise
+    /// 0.08–0.25 µm, angular calibration noise 0.2–0.3 µrad, the angular
+    /// components calibrated at 2–4 × the linear step (their curves smooth on
+    /// that coarser grid). `screw`: the axis and lead the step of that axis must
+    /// be a multiple of.
+    pub fn field(rng: &mut Rng, geometry: Geometry, screw: Option<(Axis, f64)>) -> Truth {
+        let lead = |a: Axis| screw.filter(|s| s.0 == a).map(|s| s.1);
+        let (stroke_mm, step_mm, drive_spacing_mm, drive_centre_y_mm) = match geometry {
+            Geometry::Varied => {
+                let step = |rng: &mut Rng, a: Axis, lo: f64, hi: f64, opts: &[f64]| match lead(a) {
+                    Some(p) => p * (rng.range(lo, hi) / p).round().max(1.0),
+                    None => rng.pick(opts),
+                };
+                let sx = step(rng, Axis::X, 100.0, 200.0, &[100.0, 125.0, 150.0, 200.0]);
+                let sy = step(rng, Axis::Y, 50.0, 100.0, &[50.0, 60.0, 75.0, 100.0]);
+                let sz = rng.pick(&[20.0, 25.0, 40.0, 50.0]);
+                let stroke = [
+                    sx * rng.int(10, 16) as f64,
+                    sy * rng.int(10, 14) as f64,
+                    sz * rng.int(8, 12) as f64,
+                ];
+                let l = (stroke[1] + rng.range(100.0, 400.0)).round();
+                let yc = (0.5 * stroke[1] + rng.range(-50.0, 50.0)).round();
+                (stroke, [sx, sy, sz], l, yc)
+            }
+            Geometry::Wide => {
+                let stroke = WIDE_STROKE_MM;
+                let mut step = [0.0; 3];
+                for a in Axis::ALL {
+                    let i = a.index();
+                    let ok = wide_steps(a, lead(a));
+                    step[i] = rng.pick(&ok);
+                }
+                (stroke, step, WIDE_DRIVE_SPACING_MM, WIDE_DRIVE_CENTRE_Y_MM)
+            }
+        };
+        let (feeds_mm_min, cal_feed_mm_min) = draw_feeds(rng);
+        let reference_mm = draw_reference(rng, stroke_mm, step_mm);
+        let noise_um = rng.range(0.08, 0.25);
+        let noise_urad = rng.range(0.2, 0.3);
+        let cal_temp_c = (rng.range(19.5, 21.0) * 10.0).round() / 10.0;
+        let mut angular_step_mm = step_mm;
+        for a in 0..3 {
+            let n = (stroke_mm[a] / step_mm[a]).round() as usize;
+            let k: Vec<usize> = [2, 3, 4]
+                .into_iter()
+                .filter(|k| n % k == 0 && n / k >= 4)
+                .collect();
+            if !k.is_empty() {
+                angular_step_mm[a] = step_mm[a] * rng.pick(&k) as f64;
+            }
+        }
+        let curves = draw_curves(rng, stroke_mm, step_mm, angular_step_mm);
+        let squareness_urad = [0; 3].map(|_| rng.sign() * rng.range(5.0, 30.0));
+        Truth {
+            stroke_mm,
+            step_mm,
+            angular_step_mm,
+            drive_spacing_mm,
+            drive_centre_y_mm,
+            feeds_mm_min,
+            cal_feed_mm_min,
+            reference_mm,
+            noise_um,
+            noise_urad,
+            cal_temp_c,
+            curves,
+            squareness_urad,
+        }
+    }
+
+    /// The same machine without any error: every curve and squareness 0
+    /// (the geometry, feeds and noise stay).
+    pub fn without_errors(&self) -> Truth {
+        let mut t = self.clone();
+        for c in &mut t.curves {
+            c.gain = 0.0;
+        }
+        t.squareness_urad = [0.0; 3];
+        t
     }
 
     /// `η = (y − y_c)/L`.
@@ -355,6 +515,16 @@ impl Truth {
         let a = axis.index();
         let n = (self.stroke_mm[a] / self.step_mm[a]).round() as usize;
         (0..=n).map(|i| i as f64 * self.step_mm[a]).collect()
+    }
+
+    /// Calibration targets of the angular components along an axis: 0,
+    /// angular step, …, stroke.
+    pub fn angular_grid(&self, axis: Axis) -> Vec<f64> {
+        let a = axis.index();
+        let n = (self.stroke_mm[a] / self.angular_step_mm[a]).round() as usize;
+        (0..=n)
+            .map(|i| i as f64 * self.angular_step_mm[a])
+            .collect()
     }
 
     /// The machine configuration in the project's TOML keys.
