@@ -25,19 +25,21 @@ pub const SLAVES: [&str; 4] = ["X1", "X2", "Y", "Z"];
 /// either direction, a machine temperature from 1 K below to 6 K above the
 /// calibration's (0.01 °C), 0 to 1.5 × `campaign_s` since power-on (0.1 s).
 pub fn draw_states(truth: &Truth, campaign_s: f64, rng: &mut Rng, n: usize) -> Vec<State> {
-    let r = |v: f64, q: f64| (v / q).round() * q;
+    // Rounded to `per` steps per unit (dividing by a power of ten leaves the
+    // double nearest the decimal, which prints short).
+    let r = |v: f64, per: f64| (v * per).round() / per;
     (0..n)
         .map(|_| {
-            let pos_mm = [0, 1, 2].map(|a| r(rng.range(0.0, truth.stroke_mm[a]), 0.001));
+            let pos_mm = [0, 1, 2].map(|a| r(rng.range(0.0, truth.stroke_mm[a]), 1000.0));
             let vel_mm_min = [0, 1, 2].map(|a| {
                 let max = truth.feeds_mm_min[a].iter().copied().fold(0.0, f64::max);
-                rng.sign() * r(rng.range(0.1, 1.25) * max, 10.0)
+                rng.sign() * 10.0 * r(rng.range(0.1, 1.25) * max / 10.0, 1.0)
             });
             State {
                 pos_mm,
                 vel_mm_min,
-                temp_c: r(truth.cal_temp_c + rng.range(-1.0, 6.0), 0.01),
-                t_on_s: r(rng.range(0.0, 1.5 * campaign_s), 0.1),
+                temp_c: r(truth.cal_temp_c + rng.range(-1.0, 6.0), 100.0),
+                t_on_s: r(rng.range(0.0, 1.5 * campaign_s), 10.0),
             }
         })
         .collect()

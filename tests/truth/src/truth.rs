@@ -364,8 +364,9 @@ impl Truth {
 
     /// A machine of the field style: the geometry's strokes, linear noise
     /// 0.08–0.25 µm, angular calibration noise 0.2–0.3 µrad, the angular
-    /// components calibrated at 2–4 × the linear step (their curves smooth on
-    /// that coarser grid). `screw`: the axis and lead the step of that axis must
+    /// components calibrated at 2–4 × the linear step where that leaves at
+    /// least 5 intervals (their tables' knots 3–5 of those coarse steps
+    /// apart). `screw`: the axis and lead the step of that axis must
     /// be a multiple of.
     pub fn field(rng: &mut Rng, geometry: Geometry, screw: Option<(Axis, f64)>) -> Truth {
         let lead = |a: Axis| screw.filter(|s| s.0 == a).map(|s| s.1);
@@ -408,7 +409,7 @@ impl Truth {
             let n = (stroke_mm[a] / step_mm[a]).round() as usize;
             let k: Vec<usize> = [2, 3, 4]
                 .into_iter()
-                .filter(|k| n % k == 0 && n / k >= 4)
+                .filter(|k| n.is_multiple_of(*k) && n / k >= 5)
                 .collect();
             if !k.is_empty() {
                 angular_step_mm[a] = step_mm[a] * rng.pick(&k) as f64;

@@ -2,112 +2,11 @@
 //! (CSV and TOML text) with readers written here, so a defect in the
 //! generator's own bookkeeping cannot hide itself.
 
-use gantrycomp_truth::{campaign, kinds, suite, Campaign, Expect, Options};
+mod common;
+
+use common::*;
+use gantrycomp_truth::{campaign, kinds, suite, Expect, Options};
 use std::collections::{BTreeMap, BTreeSet};
-
-const HEADER: [&str; 11] = [
-    "run",
-    "component",
-    "axis",
-    "direction",
-    "feed_mm_min",
-    "time_s",
-    "temp_c",
-    "x_mm",
-    "y_mm",
-    "z_mm",
-    "value",
-];
-
-const NAMES: [&str; 25] = [
-    "EXX1", "EXX2", "EYY", "EZZ", "EYX", "EZX", "EXY", "EZY", "EXZ", "EYZ", "EAX", "EBX", "ECX",
-    "EAY", "EBY", "ECY", "EAZ", "EBZ", "ECZ", "EC0Y", "EB0Z", "EA0Z", "TX", "TY", "TZ",
-];
-
-#[derive(Debug, Clone)]
-struct Row {
-    run: String,
-    component: String,
-    axis: String,
-    direction: f64,
-    feed: f64,
-    time: f64,
-    temp: Option<f64>,
-    pos: [f64; 3],
-    value: f64,
-}
-
-/// Parse a measurement CSV by the contract, panicking with the line on any
-/// violation.
-fn parse(csv: &str) -> Vec<Row> {
-    let mut lines = csv.lines().enumerate().filter(|(_, l)| !l.starts_with('#'));
-    let (_, header) = lines.next().expect("a header line");
-    assert_eq!(header.split(',').collect::<Vec<_>>(), HEADER);
-    let mut rows = Vec::new();
-    for (i, l) in lines {
-        let f: Vec<&str> = l.split(',').collect();
-        assert_eq!(f.len(), HEADER.len(), "line {}: {l}", i + 1);
-        let num = |s: &str| -> f64 {
-            let v: f64 = s
-                .parse()
-                .unwrap_or_else(|e| panic!("line {}: {s:?}: {e}", i + 1));
-            assert!(v.is_finite(), "line {}", i + 1);
-            v
-        };
-        assert!(NAMES.contains(&f[1]), "line {}: component {}", i + 1, f[1]);
-        assert!(["x", "y", "z"].contains(&f[2]), "line {}", i + 1);
-        assert!(f[3] == "+" || f[3] == "-", "line {}", i + 1);
-        let row = Row {
-            run: f[0].to_string(),
-            component: f[1].to_string(),
-            axis: f[2].to_string(),
-            direction: if f[3] == "+" { 1.0 } else { -1.0 },
-            feed: num(f[4]),
-            time: num(f[5]),
-            temp: if f[6].is_empty() {
-                None
-            } else {
-                Some(num(f[6]))
-            },
-            pos: [num(f[7]), num(f[8]), num(f[9])],
-            value: num(f[10]),
-        };
-        assert!(row.feed > 0.0 && row.time >= 0.0, "line {}", i + 1);
-        rows.push(row);
-    }
-    rows
-}
-
-/// `key = number` values of a TOML text, keyed `table.key`.
-fn toml_numbers(text: &str) -> BTreeMap<String, f64> {
-    let mut table = String::new();
-    let mut out = BTreeMap::new();
-    for l in text.lines() {
-        let l = l.trim();
-        if l.starts_with('[') {
-            table = l.trim_matches(|c| c == '[' || c == ']').to_string();
-        } else if let Some((k, v)) = l.split_once('=') {
-            if let Ok(v) = v.trim().parse::<f64>() {
-                out.insert(format!("{table}.{}", k.trim()), v);
-            }
-        }
-    }
-    out
-}
-
-fn noise_free() -> Options {
-    Options {
-        noise: false,
-        effect: true,
-    }
-}
-
-fn without_effect() -> Options {
-    Options {
-        noise: false,
-        effect: false,
-    }
-}
 
 #[test]
 fn deterministic_unique_and_complete() {
@@ -210,32 +109,6 @@ fn files_follow_the_contract() {
     }
 }
 
-/// Noise-free component values of a calibration, by component and the
-/// position of its own axis.
-fn cal_table(c: &Campaign) -> BTreeMap<(String, i64), f64> {
-    parse(&c.calibration_csv)
-        .into_iter()
-        .filter(|r| r.direction > 0.0)
-        .map(|r| {
-            let own = own_axis(&r.component);
-            ((r.component.clone(), key(r.pos[own])), r.value)
-        })
-        .collect()
-}
-
-fn key(v: f64) -> i64 {
-    (v * 1000.0).round() as i64
-}
-
-fn own_axis(component: &str) -> usize {
-    match component.as_bytes().get(2) {
-        Some(b'X') => 0,
-        Some(b'Y') => 1,
-        Some(b'Z') => 2,
-        _ => 0,
-    }
-}
-
 #[test]
 fn tool_centre_runs_follow_the_first_order_relations() {
     let mut checked = 0;
@@ -294,22 +167,6 @@ fn tool_centre_runs_follow_the_first_order_relations() {
         }
     }
     assert!(checked > 1000, "{checked}");
-}
-
-/// Noise-free measured minus the same case without its effect, per run.
-fn effect_by_run(kind: &str, i: usize, seed: u64) -> (Campaign, BTreeMap<String, Vec<(Row, f64)>>) {
-    let with = campaign(kind, i, seed, noise_free());
-    let without = campaign(kind, i, seed, without_effect());
-    let mut runs: BTreeMap<String, Vec<(Row, f64)>> = BTreeMap::new();
-    for (a, b) in parse(&with.measured_csv)
-        .into_iter()
-        .zip(parse(&without.measured_csv))
-    {
-        assert_eq!((&a.run, a.pos), (&b.run, b.pos));
-        let d = a.value - b.value;
-        runs.entry(a.run.clone()).or_default().push((a, d));
-    }
-    (with, runs)
 }
 
 #[test]
@@ -543,17 +400,6 @@ fn calibration_grid_resolves_the_truth_curves() {
     }
 }
 
-fn is_angular_name(n: &str) -> bool {
-    n.starts_with("EA") || n.starts_with("EB") || n.starts_with("EC")
-}
-
-/// The calibration's value of a component at the point `p` (own axis), if
-/// the calibration has that target.
-fn cal_at(cal: &BTreeMap<(String, i64), f64>, name: &str, p: [f64; 3]) -> Option<f64> {
-    cal.get(&(name.to_string(), key(p[own_axis(name)])))
-        .copied()
-}
-
 #[test]
 fn sag_is_deepest_at_mid_span() {
     for i in 0..6 {
@@ -722,23 +568,6 @@ fn abbe_is_an_unknown_lever_times_the_calibrated_angular_curves() {
         assert_eq!(big.len(), 1, "{}: lever {t:?}", c.name);
         assert!((49.0..=301.0).contains(&big[0].abs()), "{}: {t:?}", c.name);
     }
-}
-
-/// Solve a 3×3 system by Cramer's rule.
-fn solve3(a: [[f64; 3]; 3], b: [f64; 3]) -> [f64; 3] {
-    let det = |m: [[f64; 3]; 3]| {
-        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
-            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
-            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
-    };
-    let d = det(a);
-    [0, 1, 2].map(|k| {
-        let mut m = a;
-        for r in 0..3 {
-            m[r][k] = b[r];
-        }
-        det(m) / d
-    })
 }
 
 #[test]
