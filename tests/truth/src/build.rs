@@ -270,7 +270,7 @@ pub fn build(spec: &CaseSpec, opts: Options) -> Campaign {
     let mut held = Rng::new(cs ^ HELD_OUT_SALT);
     let held_out = held_out::draw_states(&truth, duration_s, &mut held, HELD_OUT_STATES);
     Campaign {
-        machine_toml: truth.machine_toml(&format!("truth-{name}")),
+        machine_toml: truth.machine_toml(&format!("truth-{}", name.replace('+', "-and-"))),
         held_out_csv: held_out::states_csv(&name, &held_out),
         held_out_truth_csv: held_out::truth_csv(&name, &machine, &held_out),
         name,

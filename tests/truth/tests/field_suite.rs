@@ -60,6 +60,20 @@ fn pairs_hold_two_effects_of_the_stated_sizes() {
                         c.name
                     );
                 }
+                // The machine name is one the project's reader accepts.
+                let name = c
+                    .machine_toml
+                    .lines()
+                    .find_map(|l| l.strip_prefix("name = "))
+                    .expect("a name")
+                    .trim_matches('"');
+                assert!(
+                    (1..=64).contains(&name.len())
+                        && name
+                            .chars()
+                            .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-'),
+                    "{name}"
+                );
                 let top = effects[0]
                     .get("effect")
                     .and_then(Json::str)
