@@ -4,9 +4,11 @@
 use super::baseline::Shape;
 use super::free::{datum_explains, free_beats, static_shape_beyond, Free};
 use super::score::Scored;
+use super::set::{fitted_with_se, EffectSet, Joint};
+use super::lsq;
 use super::{correlation, threshold, After, Cause, Gap, Gls, ALPHA, MIN_SHRINK_PCT};
 use crate::core::components::Component;
-use crate::effects::{Design, EffectKind, Param};
+use crate::effects::{Design, EffectKind, Param, Rows};
 use crate::input::Point;
 use std::collections::BTreeMap;
 
@@ -101,23 +103,77 @@ pub(super) fn no_effect(gls: &Gls<'_>, rms: f64, sigma: f64) -> Cause {
     )
 }
 
-/// The `unexplained` verdict on the top effect `best`, if any: it leaves
-/// too much of the gap, a free description beats it, or it does not
-/// predict held-out runs (`after`).
+/// What the verdict judges: the top effect alone, or the accepted set of
+/// two or more effects jointly.
+pub(super) struct Judged<'a> {
+    /// Name(s) in words.
+    pub(super) name: String,
+    /// Share of the gap's excess over the noise floor explained.
+    pub(super) explained: f64,
+    /// Its joint fit with the baseline.
+    pub(super) sol: &'a lsq::Solution,
+    /// Its features scaled by 1/σ.
+    pub(super) scaled: &'a Rows,
+    /// Its parameters.
+    pub(super) k: usize,
+    /// Its columns.
+    pub(super) columns: usize,
+    /// Every effect in it is no static shape.
+    pub(super) not_a_shape: bool,
+    /// Held-out shrink, %, and the runs it is measured on.
+    pub(super) shrink_pct: f64,
+    pub(super) held_out_runs: usize,
+}
+
+impl<'a> Judged<'a> {
+    /// The top effect alone.
+    pub(super) fn top(best: &'a Scored, after: &After) -> Judged<'a> {
+        Judged {
+            name: best.design.kind.name().into(),
+            explained: best.explained,
+            sol: &best.sol,
+            scaled: &best.scaled,
+            k: best.k,
+            columns: best.design.labels.len(),
+            not_a_shape: best.design.not_a_shape,
+            shrink_pct: after.shrink_pct,
+            held_out_runs: after.held_out_runs,
+        }
+    }
+    /// The accepted set (of two or more effects).
+    pub(super) fn set(s: &EffectSet, j: &'a Joint) -> Judged<'a> {
+        let names: Vec<&str> = s.effects.iter().map(|e| e.effect.as_str()).collect();
+        Judged {
+            name: format!("the set {}", names.join(" + ")),
+            explained: s.explained,
+            sol: &j.sol,
+            scaled: &j.rows,
+            k: j.k,
+            columns: j.k,
+            not_a_shape: j.not_a_shape,
+            shrink_pct: s.held_out_shrink_pct,
+            held_out_runs: s.held_out_runs,
+        }
+    }
+}
+
+/// The `unexplained` verdict on what explains the gap best (the top effect
+/// or the accepted set, `best`), if any: it leaves too much of the gap, a
+/// free description beats it, or it does not predict held-out runs.
 pub(super) fn top_verdict(
     gls: &Gls<'_>,
     free: &Free,
-    best: &Scored,
+    best: &Judged<'_>,
     after: &After,
 ) -> Option<Cause> {
     let n = gls.obs.len();
-    let def = best.design.kind.definition();
     let remaining_ok = best.explained >= 0.65
         || best.sol.objective <= threshold((n - best.k.min(n - 1)) as f64, gls.df_sigma, ALPHA);
+    let (scheme, folds) = (&after.scheme, after.folds);
     let evidence = if !remaining_ok {
         format!(
-            "the best effect ({}) explains only {:.0} % of the gap above the noise floor; {:.1}× the expected spread remains",
-            def.name(),
+            "the best explanation ({}) explains only {:.0} % of the gap above the noise floor; {:.1}× the expected spread remains",
+            best.name,
             100.0 * best.explained,
             (best.sol.objective / n as f64).sqrt()
         )
@@ -125,15 +181,14 @@ pub(super) fn top_verdict(
         format!(
             "the gap is better described by {} than by any effect of the library (the best, {}, explains {:.0} % of the gap above the noise floor): a change the library does not model",
             what.join(", "),
-            def.name(),
+            best.name,
             100.0 * best.explained
         )
-    } else if after.held_out_runs > 0 && after.shrink_pct < MIN_SHRINK_PCT {
-        let (scheme, folds) = (&after.scheme, after.folds);
+    } else if best.held_out_runs > 0 && best.shrink_pct < MIN_SHRINK_PCT {
         format!(
-            "the best effect ({}) fits the gap but does not predict runs it was not fitted on: held-out shrink {:.0} % ({scheme}, {folds} folds)",
-            def.name(),
-            after.shrink_pct
+            "the best explanation ({}) fits the gap but does not predict runs it was not fitted on: held-out shrink {:.0} % ({scheme}, {folds} folds)",
+            best.name,
+            best.shrink_pct
         )
     } else {
         return None;
@@ -141,27 +196,26 @@ pub(super) fn top_verdict(
     Some(unexplained(1.0 - best.explained, evidence))
 }
 
-/// The free descriptions that describe the gap better than the top effect
-/// `best`, or a static shape beyond it for an effect that is no shape.
-fn beaten_by(gls: &Gls<'_>, free: &Free, best: &Scored) -> Option<Vec<String>> {
+/// The free descriptions that describe the gap better than `best`, or a
+/// static shape beyond it when it is no shape.
+fn beaten_by(gls: &Gls<'_>, free: &Free, best: &Judged<'_>) -> Option<Vec<String>> {
     free_beats(
         free,
-        &best.sol,
-        &best.scaled,
+        best.sol,
+        best.scaled,
         gls.obs,
         gls.rss_base,
         gls.df_sigma,
     )
     .or_else(|| {
-        best.design
-            .not_a_shape
+        best.not_a_shape
             .then(|| {
                 static_shape_beyond(
                     gls.problem,
                     free,
-                    &best.sol,
-                    &best.scaled,
-                    best.design.labels.len(),
+                    best.sol,
+                    best.scaled,
+                    best.columns,
                     gls.obs,
                     gls.rss_base,
                     gls.df_sigma,
@@ -185,7 +239,11 @@ pub(super) fn effect_causes(scored: &[Scored], pts: &[&Point]) -> Vec<Cause> {
     for s in scored {
         let d = s.design.kind.definition();
         let coef: Vec<f64> = s.sol.theta.iter().copied().collect();
-        let params = d.fitted(&s.design, &coef);
+        let n = pts.len();
+        let inflate = (s.sol.objective / n.saturating_sub(s.k).max(1) as f64)
+            .sqrt()
+            .max(1.0);
+        let params = fitted_with_se(d, &s.design, &coef, &s.sol.cov, inflate);
         let mut evidence = evidence_text(d, &s.design, &params);
         let other_close = scored.iter().any(|o| {
             pair.contains(&o.design.kind)

@@ -86,6 +86,11 @@ pub struct Solution {
     /// Numerical rank of the effect's columns once the baseline is
     /// projected out.
     pub rank: usize,
+    /// Covariance of the effect coefficients (the pseudo-inverse of the
+    /// Schur complement), in the coefficients' units squared: the rows
+    /// are scaled by 1/σ, so this is the coefficients' covariance when σ
+    /// is right. Empty for the baseline alone.
+    pub cov: DMatrix<f64>,
 }
 
 fn add_outer(m: &mut DMatrix<f64>, row: &[(u32, f64)]) {
@@ -205,6 +210,7 @@ impl Problem {
                 theta: DVector::zeros(0),
                 objective: base_obj,
                 rank: 0,
+                cov: DMatrix::zeros(0, 0),
             };
         };
         let k = cand.k;
@@ -235,12 +241,14 @@ impl Problem {
         let eig = s.symmetric_eigen();
         let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
         let mut theta = DVector::<f64>::zeros(k);
+        let mut cov = DMatrix::<f64>::zeros(k, k);
         let mut rank = 0;
         for (j, &ev) in eig.eigenvalues.iter().enumerate() {
             if ev > 1e-9 * top.max(1e-300) && ev > 1e-12 {
                 rank += 1;
                 let v = eig.eigenvectors.column(j);
                 theta += v * (v.dot(&t) / ev);
+                cov += v * v.transpose() / ev;
             }
         }
         let delta = t.dot(&theta);
@@ -250,6 +258,7 @@ impl Problem {
             theta,
             objective: base_obj - delta,
             rank,
+            cov,
         }
     }
 
@@ -402,6 +411,8 @@ mod tests {
                 .sum();
             assert!((s.objective - rss).abs() < 1e-9);
             assert_eq!(s.rank, 1);
+            // The slope's variance with unit noise: 1/Σ(x − x̄)².
+            assert!((s.cov[(0, 0)] - 1.0 / sxx).abs() < 1e-9 / sxx);
         }
     }
 

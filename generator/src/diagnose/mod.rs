@@ -35,6 +35,7 @@ mod lsq;
 mod noise;
 mod nuisance;
 mod score;
+pub mod set;
 mod text;
 
 use crate::core::components::{Component, Kind};
@@ -175,6 +176,11 @@ pub struct Report {
     /// the simulation carries (and the compensation keeps).
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub lack_of_fit: Vec<LackOfFitNote>,
+    /// Extension: the gap explained by a set of effects, added one at a
+    /// time on what the others leave (absent for `none` and
+    /// `unexplained`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub set: Option<set::EffectSet>,
 }
 
 /// Upper quantile of χ²(n) at z standard deviations (Wilson–Hilferty).
@@ -431,14 +437,32 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let scored = score::score_effects(&ctx, &gls, &r0, excess);
 
     let nruns = runs.len();
+    let set_fit = if scored.is_empty() {
+        None
+    } else {
+        set::attribute(&ctx, &gls, excess, nruns)
+    };
     let (cause, after, top) = if scored.is_empty() && !something {
         let none = causes::none(&base.shapes, &floor.r_poly, &gap, sigma);
         (vec![none], None, None)
-    } else if let Some(t) = top_and_effects(&gls, &free, &scored, &pts, nruns, scheme, folds) {
+    } else if let Some(t) = top_and_effects(
+        &gls,
+        &free,
+        &scored,
+        set_fit.as_ref(),
+        &pts,
+        nruns,
+        scheme,
+        folds,
+    ) {
         (t.0, Some(t.1), Some(t.2))
     } else {
         (vec![causes::no_effect(&gls, gap.rms_um, sigma)], None, None)
     };
+    let verdict_is_effect = cause
+        .first()
+        .is_some_and(|c| c.effect != "none" && c.effect != "unexplained");
+    let set = set_fit.filter(|_| verdict_is_effect).map(|s| s.0);
     Ok(Diagnosis {
         report: Report {
             gap,
@@ -451,6 +475,7 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
                 .any(|p| matches!(p.component.kind(), Kind::Angular | Kind::Squareness))
                 .then_some(noise.ang.0),
             lack_of_fit,
+            set,
         },
         obs,
         runs,
@@ -500,10 +525,12 @@ fn table_positions(base: &Baseline<'_>) -> BTreeMap<Component, Vec<f64>> {
 /// none does): the `unexplained` verdict on the top effect, if any, then
 /// every scored effect; with the held-out gap after the top effect and
 /// its design and coefficients.
+#[allow(clippy::too_many_arguments)]
 fn top_and_effects(
     gls: &Gls<'_>,
     free: &free::Free,
     scored: &[score::Scored],
+    set_fit: Option<&(set::EffectSet, set::Joint)>,
     pts: &[&Point],
     nruns: usize,
     scheme: &str,
@@ -511,7 +538,14 @@ fn top_and_effects(
 ) -> Option<(Vec<Cause>, After, TopFit)> {
     let best = scored.first()?;
     let after = after_top(gls, best, nruns, scheme, folds);
-    let mut cause: Vec<Cause> = causes::top_verdict(gls, free, best, &after)
+    // The verdict judges the accepted set when it holds two or more
+    // effects (a second effect leaves less of the gap than the first
+    // alone), else the top effect.
+    let judged = match set_fit {
+        Some((s, j)) if s.effects.len() >= 2 => causes::Judged::set(s, j),
+        _ => causes::Judged::top(best, &after),
+    };
+    let mut cause: Vec<Cause> = causes::top_verdict(gls, free, &judged, &after)
         .into_iter()
         .collect();
     cause.extend(causes::effect_causes(scored, pts));

@@ -133,6 +133,7 @@ impl Definition for Def {
                 of: Some(l.trim_start_matches("lever ").to_string()),
                 value: *v,
                 unit: "mm",
+                se: None,
             })
             .collect()
     }

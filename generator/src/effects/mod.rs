@@ -347,6 +347,11 @@ pub struct Param {
     pub value: f64,
     /// Unit.
     pub unit: &'static str,
+    /// Its standard error (same unit), where the diagnosis estimated one:
+    /// from the fit's covariance, scaled up by the remaining misfit, or
+    /// from the spread over the folds for a chosen non-linear parameter.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub se: Option<f64>,
 }
 
 impl std::fmt::Display for Param {
@@ -358,7 +363,11 @@ impl std::fmt::Display for Param {
         } else {
             3
         };
-        write!(f, "{} = {:.*} {}", self.name, digits, self.value, self.unit)?;
+        write!(f, "{} = {:.*}", self.name, digits, self.value)?;
+        if let Some(se) = self.se.filter(|v| v.is_finite()) {
+            write!(f, " ± {se:.*}", digits)?;
+        }
+        write!(f, " {}", self.unit)?;
         if let Some(of) = &self.of {
             write!(f, " ({of})")?;
         }

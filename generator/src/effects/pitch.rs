@@ -168,6 +168,7 @@ fn build(
             of: None,
             value: lead,
             unit: "mm",
+            se: None,
         }],
         form: String::new(),
         nonlinear: 1,
@@ -311,6 +312,7 @@ impl Definition for Def {
                     of: Some(l.trim_end_matches(" sin").to_string()),
                     value: s.hypot(*co),
                     unit: "µm",
+                    se: None,
                 });
             }
         }

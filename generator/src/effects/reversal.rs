@@ -73,6 +73,7 @@ impl Definition for Def {
                 of: Some(l.clone()),
                 value: 2.0 * b,
                 unit: "µm",
+                se: None,
             })
             .collect()
     }

@@ -159,12 +159,14 @@ impl Definition for Def {
                         of: None,
                         value: y0,
                         unit: "mm",
+                        se: None,
                     },
                     Param {
                         name: "span",
                         of: None,
                         value: span,
                         unit: "mm",
+                        se: None,
                     },
                 ],
                 form: format!("shape {} {where_}", shape.name()),
@@ -187,6 +189,7 @@ impl Definition for Def {
                 of: None,
                 value: *s,
                 unit: "µm",
+                se: None,
             })
             .collect()
     }

@@ -91,12 +91,14 @@ impl Definition for Def {
                     of: Some(src.to_string()),
                     value: 2.0 * c,
                     unit: "µm",
+                    se: None,
                 },
                 None => Param {
                     name: "k",
                     of: Some(l.clone()),
                     value: -c,
                     unit: "µm per m/min",
+                    se: None,
                 },
             })
             .collect()

@@ -139,6 +139,7 @@ fn build(ctx: &Context<'_>, law: Law, slope: bool) -> Design {
                 of: None,
                 value: t,
                 unit: "°C",
+                se: None,
             }],
             if slope {
                 "driven by the measured temperature (temp_c); the calibration's temperature is not known, so a slope per drive takes its part".to_string()
@@ -152,6 +153,7 @@ fn build(ctx: &Context<'_>, law: Law, slope: bool) -> Design {
                 of: None,
                 value: tau / 3600.0,
                 unit: "h",
+                se: None,
             }],
             "a saturating warm-up in time (temp_c not measured or constant)".to_string(),
         ),
@@ -282,6 +284,7 @@ impl Definition for Def {
                     of: Some(l.trim_end_matches(" slope").to_string()),
                     value: *v,
                     unit,
+                    se: None,
                 }
             })
             .collect();
