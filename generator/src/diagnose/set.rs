@@ -222,17 +222,18 @@ fn held_out(gls: &Gls<'_>, j: Option<&Joint>) -> Vec<f64> {
 }
 
 /// The held-out gain of `after` over `before` (sums of squares, σ²) and its
-/// standard error from the spread of the per-run gains.
-fn gain_and_se(gls: &Gls<'_>, before: &[f64], after: &[f64], nruns: usize) -> (f64, f64) {
-    let mut per_run = vec![0.0; nruns];
-    for (i, o) in gls.obs.iter().enumerate() {
-        per_run[o.run] += before[i] * before[i] - after[i] * after[i];
+/// standard error if the added effect predicted nothing real: with
+/// `p = before − after` the change of the held-out prediction, the gain
+/// `Σ(2·before·p − p²)` has, on noise of unit variance, the standard
+/// deviation `2·√(Σp²)` (the per-run spread of a real gain, large where an
+/// effect shows in a few runs only, is not what the test is about).
+fn gain_and_se(before: &[f64], after: &[f64]) -> (f64, f64) {
+    let (mut gain, mut pp) = (0.0, 0.0);
+    for (b, a) in before.iter().zip(after) {
+        gain += b * b - a * a;
+        pp += (b - a) * (b - a);
     }
-    let total: f64 = per_run.iter().sum();
-    let r = nruns.max(2) as f64;
-    let mean = total / r;
-    let var = per_run.iter().map(|d| (d - mean).powi(2)).sum::<f64>() / (r - 1.0);
-    (total, (r * var).sqrt())
+    (gain, 2.0 * pp.sqrt())
 }
 
 fn rms(v: &[f64]) -> f64 {
@@ -312,6 +313,54 @@ fn separate_by(a: EffectKind, b: EffectKind) -> String {
     }
 }
 
+/// A servo lag's drives whose feed coefficient `k` the data do not show
+/// (|k| below 3 of its standard errors in the joint fit `j`, the design's
+/// columns from `off`): their direction-signed part `B0` alone is a
+/// reversal, which the reversal describes with fewer assumptions, so the
+/// servo lag keeps only the drives that lag with the feed. The columns to
+/// keep, if any is dropped.
+fn bare_b0(design: &Design, j: &Joint, off: usize) -> Option<Vec<bool>> {
+    let mut keep = vec![true; design.labels.len()];
+    for (c, l) in design.labels.iter().enumerate() {
+        let Some(d) = design.labels.iter().position(|x| *x == format!("{l} dir")) else {
+            continue;
+        };
+        let var = j.sol.cov[(off + c, off + c)];
+        let t = j.sol.theta[off + c] / var.max(0.0).sqrt().max(1e-300);
+        if t.abs() < 3.0 {
+            keep[c] = false;
+            keep[d] = false;
+        }
+    }
+    keep.iter().any(|k| !k).then_some(keep)
+}
+
+/// `design` with only the columns `keep`.
+fn restrict(design: &Design, keep: &[bool]) -> Design {
+    let mut map = vec![u32::MAX; keep.len()];
+    let mut labels = Vec::new();
+    for (c, k) in keep.iter().enumerate() {
+        if *k {
+            map[c] = labels.len() as u32;
+            labels.push(design.labels[c].clone());
+        }
+    }
+    let mut rows = Rows::default();
+    for i in 0..design.rows.len() {
+        for &(c, v) in design.rows.row(i) {
+            if keep[c as usize] {
+                rows.push(map[c as usize] as usize, v);
+            }
+        }
+        rows.end_row();
+    }
+    Design {
+        labels,
+        rows,
+        ..design.clone()
+    }
+}
+
 /// A trial: an effect designed on what the set leaves and fitted with it.
 struct Trial {
     member: Member,
@@ -362,7 +411,24 @@ pub(super) fn attribute(
             };
             let mut all: Vec<&Member> = set.iter().collect();
             all.push(&member);
-            let j = joint(gls, &all);
+            let mut j = joint(gls, &all);
+            let mut member = member;
+            if *kind == EffectKind::ServoLag {
+                if let Some(keep) = bare_b0(&member.design, &j, j.k - member.k) {
+                    let design = restrict(&member.design, &keep);
+                    if design.labels.is_empty() {
+                        continue;
+                    }
+                    member = Member {
+                        scaled: scale(&design, gls.sd),
+                        k: design.labels.len(),
+                        design,
+                    };
+                    let mut all: Vec<&Member> = set.iter().collect();
+                    all.push(&member);
+                    j = joint(gls, &all);
+                }
+            }
             let prev_rank = fit.as_ref().map_or(0, |f| f.sol.rank);
             let rank = j.sol.rank.saturating_sub(prev_rank);
             let kk = rank + member.design.nonlinear;
@@ -382,7 +448,7 @@ pub(super) fn attribute(
         let Some(best) = trials.first() else { break };
         let name = best.member.design.kind.name();
         let ho_new = held_out(gls, Some(&best.joint));
-        let (gain, se) = gain_and_se(gls, &ho, &ho_new, nruns);
+        let (gain, se) = gain_and_se(&ho, &ho_new);
         if gain <= GAIN_SE * se || gain <= 0.0 {
             rejected.push(Rejected {
                 effect: name.into(),

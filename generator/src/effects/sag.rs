@@ -89,6 +89,13 @@ impl Forward for Sag {
 /// The definition of `sag`.
 pub struct Def;
 
+/// Column of the support at drive x1 sinking (µm at u = 0).
+const SUPPORT_X1: &str = "support x1";
+/// Column of the support at drive x2 sinking (µm at u = 1).
+const SUPPORT_X2: &str = "support x2";
+/// χ²(2) at 0.1 %: what the skewed form's two more columns must gain.
+const SKEW_CHI2: f64 = 13.82;
+
 /// The spans tried: the Y stroke, and the beam between the two X drives.
 fn spans(ctx: &Context<'_>) -> [(SagShape, f64, f64, &'static str); 3] {
     let g = &ctx.machine.gantry;
@@ -116,7 +123,7 @@ const TEXTS: Texts = Texts {
     name: "sag",
     what: "crossbeam deflection with the saddle's position",
     shows: "EZX / TZ changing with y like a beam's deflection",
-    parameters: "the sag at mid-span, µm (positive: down), and the shape of the deflection",
+    parameters: "the sag at mid-span, µm (positive: down), and the shape of the deflection; with unequal supports also S1, S2, how far each drive's support sinks, µm",
     remedy: "measure EZX / TZ at several saddle positions y and add the deflection to the model",
 };
 
@@ -135,14 +142,35 @@ impl Definition for Def {
             .get(&Component::EZX)
             .map_or(ctx.machine.gantry.drive_centre_y_mm, |s| s.pos_mm[1]);
         let mut best: Option<(f64, Design)> = None;
-        for (shape, y0, span, where_) in spans(ctx) {
+        let g = &ctx.machine.gantry;
+        let y1 = g.drive_centre_y_mm - 0.5 * g.drive_spacing_mm;
+        // The forms: each span and shape alone, and the beam between the
+        // drives on supports that sink unequally (each drive's support
+        // under its share of the saddle's weight, `(1 − u)²` and `u²`):
+        // a deflection that is not symmetric about mid-span. The skewed
+        // form has two more columns; it is taken only when it lowers the
+        // gap by more than a χ²(2) at 0.1 % beyond the best symmetric one.
+        let skewed = (SagShape::PointLoad, y1, g.drive_spacing_mm, "between the X drives");
+        for (form, (shape, y0, span, where_)) in spans(ctx)
+            .into_iter()
+            .map(|s| (false, s))
+            .chain([(true, skewed)])
+        {
             let mut cols = Columns::default();
             let mut rows = Rows::default();
-            let at = |y: f64| shape.at((y - y0) / span.max(1e-9));
+            let u = |y: f64| ((y - y0) / span.max(1e-9)).clamp(0.0, 1.0);
+            let at = |y: f64| shape.at(u(y));
             for o in ctx.obs {
                 if matches!(o.component, Component::TZ | Component::EZX) {
                     let j = cols.col("beam");
                     rows.push(j, -(at(o.pos_mm[1]) - at(y_ref)));
+                    if form {
+                        let (a, r) = (u(o.pos_mm[1]), u(y_ref));
+                        let j = cols.col(SUPPORT_X1);
+                        rows.push(j, -((1.0 - a).powi(2) - (1.0 - r).powi(2)));
+                        let j = cols.col(SUPPORT_X2);
+                        rows.push(j, -(a * a - r * r));
+                    }
                 }
                 rows.end_row();
             }
@@ -169,24 +197,36 @@ impl Definition for Def {
                         se: None,
                     },
                 ],
-                form: format!("shape {} {where_}", shape.name()),
+                form: if form {
+                    format!(
+                        "shape {} {where_}, on supports that sink unequally",
+                        shape.name()
+                    )
+                } else {
+                    format!("shape {} {where_}", shape.name())
+                },
                 nonlinear: 0,
                 subset: None,
                 detrend: false,
                 not_a_shape: false,
             };
-            let s = score(&d);
+            let s = score(&d) - if form { SKEW_CHI2 } else { 0.0 };
             if best.as_ref().is_none_or(|(b, _)| s > *b) {
                 best = Some((s, d));
             }
         }
         best.map(|(_, d)| d)
     }
-    fn fitted(&self, _design: &Design, coef: &[f64]) -> Vec<Param> {
+    fn fitted(&self, design: &Design, coef: &[f64]) -> Vec<Param> {
         coef.iter()
-            .map(|s| Param {
-                name: "sag",
-                of: None,
+            .zip(&design.labels)
+            .map(|(s, l)| Param {
+                name: match l.as_str() {
+                    SUPPORT_X1 => "S1",
+                    SUPPORT_X2 => "S2",
+                    _ => "sag",
+                },
+                of: (l != "beam").then(|| l.clone()),
                 value: *s,
                 unit: "µm",
                 se: None,
