@@ -11,7 +11,8 @@
 //! Required (issue 21): pairs ≥ 90 % (both effects the accepted set's top
 //! two, the larger first, joint held-out shrink ≥ 70 %); controls and
 //! foreign changes 0 false effects (no effect first, no accepted set);
-//! single effects ≥ 95 % each, racking of either form included; ≥ 90 % of
+//! single effects ≥ 95 % each (the accepted set's top effect), racking of
+//! either form included; ≥ 90 % of
 //! the fitted parameters within 25 % of the truth and ≥ 90 % within 3 of
 //! their own standard errors.
 //!
@@ -127,7 +128,12 @@ fn sets_of_effects_are_attributed_right() {
                 }
                 ("pairs", names.len() >= 2 && names[..2] == truth[..] && shrink >= 70.0)
             }
-            k => (k, first == c.expect.effect_name()),
+            // A single effect: the accepted set's top (by contribution),
+            // or the first cause where there is no set.
+            k => (
+                k,
+                names.first().copied().unwrap_or(first) == c.expect.effect_name(),
+            ),
         };
         let t = by_kind.entry(group.to_string()).or_default();
         t.total += 1;

@@ -59,6 +59,49 @@ impl fmt::Display for Report {
                 a.carrying(),
             )?;
         }
+        if let Some(s) = &self.set {
+            writeln!(
+                f,
+                "set: {} effect(s) explain {:.0} % of the gap above the noise floor; held-out \
+                 RMS {:.3} µm (before {:.3} µm), joint shrink {:.1} % on {} run(s); left: RMS \
+                 {:.3} µm, {:.2}× the expected spread",
+                s.effects.len(),
+                100.0 * s.explained,
+                s.after_rms_um,
+                s.before_rms_um,
+                s.held_out_shrink_pct,
+                s.held_out_runs,
+                s.left_rms_um,
+                s.left_over_floor
+            )?;
+            for e in &s.effects {
+                let params: Vec<String> = e.parameters.iter().map(|p| p.to_string()).collect();
+                let form = if e.form.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", e.form)
+                };
+                writeln!(
+                    f,
+                    "  {:<15} share {:>5.1} %, RMS {:.3} µm, held-out gain {:.1} %{form}: {}",
+                    e.effect,
+                    e.share_pct(),
+                    e.rms_um,
+                    e.held_out_gain_pct,
+                    params.join(", ")
+                )?;
+            }
+            for d in &s.indistinct {
+                writeln!(
+                    f,
+                    "  the data cannot tell {} from {} (kept {}); to separate them: {}",
+                    d.kept, d.alternative, d.kept, d.separate_by
+                )?;
+            }
+            for r in &s.rejected {
+                writeln!(f, "  not kept: {} — {}", r.effect, r.reason)?;
+            }
+        }
         for l in &self.lack_of_fit {
             writeln!(
                 f,

@@ -279,6 +279,16 @@ impl Definition for Def {
             lead = best.0;
             half /= 5.0;
         }
+        // The lead's standard error from the curvature of the score (the
+        // drop of the objective, σ²) at its peak: the objective rises by
+        // 1 σ² at ±√(2/−s″) (Gauss–Newton on the one non-linear parameter).
+        let lead_se = {
+            let h = lead * 1e-4;
+            let mut at = |l: f64| score(&build(ctx, &seen, &labels, &nodes, l, l / STEPS_PER_LEAD, None));
+            let (s0, sp, sm) = (at(lead), at(lead + h), at(lead - h));
+            let curv = (sp - 2.0 * s0 + sm) / (h * h);
+            (curv < 0.0 && curv.is_finite()).then(|| (2.0 / -curv).sqrt())
+        };
         let mut d = build(
             ctx,
             &seen,
@@ -297,6 +307,9 @@ impl Definition for Def {
             .iter()
             .filter_map(|&r| ctx.runs[r].step_mm)
             .fold(0.0, f64::max);
+        if let Some(p) = d.chosen.first_mut() {
+            p.se = lead_se;
+        }
         d.form = format!(
             "found on the {} run(s) whose step (≤ {max_step:.3} mm) resolves the lead",
             runs.len()
