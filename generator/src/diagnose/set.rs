@@ -335,6 +335,27 @@ fn bare_b0(design: &Design, j: &Joint, off: usize) -> Option<Vec<bool>> {
     keep.iter().any(|k| !k).then_some(keep)
 }
 
+/// A reversal (or servo lag) `design` without the drives whose
+/// direction-signed column the set's servo lag (or reversal) already has:
+/// a reversal's `B` of a drive is the servo lag's `B0` of it. `None` when
+/// nothing is shared.
+fn without_shared_b0(design: &Design, set: &[Member]) -> Option<Design> {
+    let other = match design.kind {
+        EffectKind::Reversal => EffectKind::ServoLag,
+        EffectKind::ServoLag => EffectKind::Reversal,
+        _ => return None,
+    };
+    let m = set.iter().find(|m| m.design.kind == other)?;
+    let shared = |label: &str| match design.kind {
+        EffectKind::Reversal => m.design.labels.iter().any(|l| *l == format!("{label} dir")),
+        _ => label
+            .strip_suffix(" dir")
+            .is_some_and(|c| m.design.labels.iter().any(|l| l == c)),
+    };
+    let keep: Vec<bool> = design.labels.iter().map(|l| !shared(l)).collect();
+    keep.iter().any(|k| !k).then(|| restrict(design, &keep))
+}
+
 /// `design` with only the columns `keep`.
 fn restrict(design: &Design, keep: &[bool]) -> Design {
     let mut map = vec![u32::MAX; keep.len()];
@@ -404,6 +425,15 @@ pub(super) fn attribute(
             if k == 0 {
                 continue;
             }
+            // A reversal's column of a drive and a servo lag's
+            // direction-signed column of it are one feature: the one in
+            // the set keeps it.
+            let design = match without_shared_b0(&design, &set) {
+                Some(d) if d.labels.is_empty() => continue,
+                Some(d) => d,
+                None => design,
+            };
+            let k = design.labels.len();
             let member = Member {
                 scaled: scale(&design, gls.sd),
                 design,
