@@ -5,6 +5,7 @@ use super::baseline::Shape;
 use super::free::{datum_explains, free_beats, static_shape_beyond, Free};
 use super::score::Scored;
 use super::set::{fitted_with_se, EffectSet, Joint};
+use super::uncertainty::PredictionUncertainty;
 use super::lsq;
 use super::{correlation, threshold, After, Cause, Gap, Gls, ALPHA, MIN_SHRINK_PCT};
 use crate::core::components::Component;
@@ -78,6 +79,41 @@ pub(super) fn none(
         score: 1.0,
         evidence,
         remedy: remedy.into(),
+        parameters: Vec::new(),
+        form: String::new(),
+        kind: None,
+    }
+}
+
+/// The `none` cause when the gap is above the noise floor σ (`sigma`, µm)
+/// but within the expected spread of the points: the calibration's own
+/// uncertainty (`spread`) would have to be `finer`× smaller to tell.
+pub(super) fn within_uncertainty(
+    gap: &Gap,
+    sigma: f64,
+    spread: &PredictionUncertainty,
+    finer: f64,
+) -> Cause {
+    let what = if spread.angular_share >= 0.5 {
+        "the angles"
+    } else {
+        "the calibration curves"
+    };
+    Cause {
+        effect: "none".into(),
+        score: 1.0,
+        evidence: format!(
+            "within the calibration's uncertainty: the gap (RMS {:.3} µm over {} points) is above the noise floor σ = {sigma:.3} µm but within the expected spread of the points (RMS {:.3} µm: the prediction's own uncertainty, RMS {:.3} µm, {:.0} % of it from the angular curves times their lever arms); {what} would have to be measured {finer:.0}× finer to tell",
+            gap.rms_um,
+            gap.points,
+            spread.expected_spread_rms_um,
+            spread.rms_um,
+            100.0 * spread.angular_share
+        ),
+        remedy: format!(
+            "nothing in the machine can be told from these data: calibrate {what} with {finer:.0}× less uncertainty (finer steps, more passes: {:.0}× the values, or a quieter set-up) before looking for an effect",
+            finer * finer
+        ),
         parameters: Vec::new(),
         form: String::new(),
         kind: None,

@@ -37,6 +37,7 @@ mod nuisance;
 mod score;
 pub mod set;
 mod text;
+pub mod uncertainty;
 
 use crate::core::components::{Component, Kind};
 use crate::core::error::{Error, Result};
@@ -181,6 +182,10 @@ pub struct Report {
     /// `unexplained`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub set: Option<set::EffectSet>,
+    /// Extension: the prediction's own uncertainty (the calibration's
+    /// curves' standard errors through each point's weights) and the
+    /// expected spread of the measured points.
+    pub prediction_uncertainty: uncertainty::PredictionUncertainty,
 }
 
 /// Upper quantile of χ²(n) at z standard deviations (Wilson–Hilferty).
@@ -397,6 +402,7 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let (layout, prior) = nuisance::layout(&model, &base, &noise, &jacobian);
     let rows = nuisance::rows(&pts, &jacobian, &sd, &model, &base, &layout);
     let r: Vec<f64> = sim.r_um.iter().zip(&sd).map(|(x, s)| x / s).collect();
+    let spread = uncertainty::spread(&rows, &prior, &layout.column_components());
 
     // Folds of runs, stratified by condition: runs sorted by component,
     // axis, direction, feed, the other axes' positions and time, dealt out
@@ -459,6 +465,17 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     } else {
         (vec![causes::no_effect(&gls, gap.rms_um, sigma)], None, None)
     };
+    // A gap within the expected spread of the points (noise and the
+    // calibration's own uncertainty) is no evidence of an effect.
+    let (cause, after, top, set_fit) = match spread.within(&problem.r, df_sigma, ALPHA) {
+        Some(finer) if cause.first().is_some_and(|c| c.effect != "none") => {
+            let summary = spread.summary(&sd);
+            let mut list = vec![causes::within_uncertainty(&gap, sigma, &summary, finer)];
+            list.extend(cause.into_iter().filter(|c| c.kind.is_some()));
+            (list, None, None, None)
+        }
+        _ => (cause, after, top, set_fit),
+    };
     let verdict_is_effect = cause
         .first()
         .is_some_and(|c| c.effect != "none" && c.effect != "unexplained");
@@ -476,6 +493,7 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
                 .then_some(noise.ang.0),
             lack_of_fit,
             set,
+            prediction_uncertainty: spread.summary(&sd),
         },
         obs,
         runs,

@@ -29,6 +29,36 @@ pub(super) struct Layout {
     pub(super) m0: usize,
 }
 
+impl Layout {
+    /// The component each nuisance column belongs to, in column order.
+    pub(super) fn column_components(&self) -> Vec<Option<Component>> {
+        let mut out = vec![None; self.m0];
+        for (c, (k0, n)) in self.legendre.iter().chain(&self.difference) {
+            for slot in out.iter_mut().skip(*k0).take(*n) {
+                *slot = Some(*c);
+            }
+        }
+        for (c, k0) in &self.shape {
+            let end = self.next_start(*k0).unwrap_or(self.m0);
+            for slot in out.iter_mut().take(end).skip(*k0) {
+                *slot = Some(*c);
+            }
+        }
+        out
+    }
+
+    /// The first column start of any block after `k0`.
+    fn next_start(&self, k0: usize) -> Option<usize> {
+        self.legendre
+            .values()
+            .chain(self.difference.values())
+            .map(|(k, _)| *k)
+            .chain(self.shape.values().copied())
+            .filter(|k| *k > k0)
+            .min()
+    }
+}
+
 /// The columns of the components the points see (through `jacobian`) and
 /// the prior precision of each, as a diagonal matrix (in units of 1/σ²).
 pub(super) fn layout(

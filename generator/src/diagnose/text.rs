@@ -15,6 +15,16 @@ impl fmt::Display for Report {
             "gap: RMS {:.3} µm, max {:.3} µm over {} points (noise floor {:.3} µm{angular})",
             self.gap.rms_um, self.gap.max_um, self.gap.points, self.noise_floor_um
         )?;
+        let u = &self.prediction_uncertainty;
+        writeln!(
+            f,
+            "prediction uncertainty: RMS {:.3} µm, max {:.3} µm ({:.0} % from the angular curves \
+             times their lever arms); expected spread of the points RMS {:.3} µm",
+            u.rms_um,
+            u.max_um,
+            100.0 * u.angular_share,
+            u.expected_spread_rms_um
+        )?;
         writeln!(f, "where:")?;
         for w in &self.where_ {
             writeln!(
