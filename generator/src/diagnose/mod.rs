@@ -467,7 +467,13 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     };
     // A gap within the expected spread of the points (noise and the
     // calibration's own uncertainty) is no evidence of an effect.
-    let (cause, after, top, set_fit) = match spread.within(&problem.r, df_sigma, ALPHA) {
+    let judged_on = match (&set_fit, scored.first()) {
+        (Some((_, j)), _) => Some(uncertainty::carrying(&j.rows, &j.sol.theta, |i| obs[i].run, nruns)),
+        (None, Some(b)) => Some(uncertainty::carrying(&b.scaled, &b.sol.theta, |i| obs[i].run, nruns)),
+        _ => None,
+    };
+    let within = judged_on.and_then(|on| spread.within(&problem.r, &on, df_sigma, ALPHA));
+    let (cause, after, top, set_fit) = match within {
         Some(finer) if cause.first().is_some_and(|c| c.effect != "none") => {
             let summary = spread.summary(&sd);
             let mut list = vec![causes::within_uncertainty(&gap, sigma, &summary, finer)];

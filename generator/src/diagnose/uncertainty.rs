@@ -93,16 +93,20 @@ impl Spread {
         }
     }
 
-    /// Whether the gap `r` (scaled by 1/σ) is within the expected spread:
-    /// `Σ r²/(1 + u²)` at the χ² floor (F test at `alpha` with σ on
-    /// `df_sigma` degrees of freedom), while against the noise alone it is
-    /// not. Then the factor N by which the calibration's uncertainty would
-    /// have to shrink for the excess to stand out of it
+    /// Whether the gap `r` (scaled by 1/σ) on the points `on` (those where
+    /// the explanation the verdict judges shows) is within their expected
+    /// spread: `Σ r²/(1 + u²)` at the χ² floor (F test at `alpha` with σ
+    /// on `df_sigma` degrees of freedom), while against the noise alone it
+    /// is not. Then the factor N by which the calibration's uncertainty
+    /// would have to shrink for the excess to stand out of it
     /// (`N = √(Σu² / excess)`, at least 2).
-    pub(super) fn within(&self, r: &[f64], df_sigma: f64, alpha: f64) -> Option<f64> {
-        let n = r.len() as f64;
+    pub(super) fn within(&self, r: &[f64], on: &[bool], df_sigma: f64, alpha: f64) -> Option<f64> {
+        let n = on.iter().filter(|b| **b).count() as f64;
+        if n < 1.0 {
+            return None;
+        }
         let (mut chi_noise, mut chi_spread, mut u_sum) = (0.0, 0.0, 0.0);
-        for (ri, u2) in r.iter().zip(&self.u2) {
+        for ((ri, u2), _) in r.iter().zip(&self.u2).zip(on).filter(|(_, o)| **o) {
             chi_noise += ri * ri;
             chi_spread += ri * ri / (1.0 + u2);
             u_sum += u2;
@@ -113,6 +117,32 @@ impl Spread {
             (u_sum / excess).sqrt().ceil().max(2.0)
         })
     }
+}
+
+/// The points of the runs that carry a fitted explanation: where its
+/// prediction (`rows` · `theta`) has a run RMS of at least 30 % of the
+/// largest run's.
+pub(super) fn carrying(
+    rows: &Rows,
+    theta: &nalgebra::DVector<f64>,
+    run_of: impl Fn(usize) -> usize,
+    nruns: usize,
+) -> Vec<bool> {
+    let mut ss = vec![(0.0, 0usize); nruns];
+    for i in 0..rows.len() {
+        let v = super::lsq::predict(rows, i, theta);
+        let r = run_of(i);
+        ss[r].0 += v * v;
+        ss[r].1 += 1;
+    }
+    let rms: Vec<f64> = ss
+        .iter()
+        .map(|(s, c)| if *c > 0 { (s / *c as f64).sqrt() } else { 0.0 })
+        .collect();
+    let top = rms.iter().copied().fold(0.0, f64::max);
+    (0..rows.len())
+        .map(|i| top > 0.0 && rms[run_of(i)] >= 0.3 * top)
+        .collect()
 }
 
 #[cfg(test)]
@@ -155,14 +185,21 @@ mod tests {
         let n = 400;
         let r: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 2.0 } else { -2.0 }).collect();
         let s = spread_of(vec![3.0; n]);
-        let f = s.within(&r, 1e6, 0.001).expect("within");
+        let all = vec![true; n];
+        let f = s.within(&r, &all, 1e6, 0.001).expect("within");
         // Σu² = 1200, excess = 1600 − 400: N = √1 → at least 2.
         assert_eq!(f, 2.0);
         // The same gap with a small prediction uncertainty stands out.
-        assert!(spread_of(vec![0.1; n]).within(&r, 1e6, 0.001).is_none());
+        assert!(spread_of(vec![0.1; n]).within(&r, &all, 1e6, 0.001).is_none());
+        // Only the points where the explanation shows count: a large gap
+        // on points of small uncertainty is not within it.
+        let mut u2 = vec![3.0; n];
+        u2[..100].iter_mut().for_each(|u| *u = 0.0);
+        let on: Vec<bool> = (0..n).map(|i| i < 100).collect();
+        assert!(spread_of(u2).within(&r, &on, 1e6, 0.001).is_none());
         // A gap at the noise floor is not "within the calibration's
         // uncertainty": nothing to explain there.
         let quiet: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
-        assert!(s.within(&quiet, 1e6, 0.001).is_none());
+        assert!(s.within(&quiet, &all, 1e6, 0.001).is_none());
     }
 }
