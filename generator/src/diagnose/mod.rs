@@ -440,13 +440,13 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let free = free::free_descriptions(&problem, &obs, &sd, rss_base, df_sigma);
     let something = !at_floor || free.any;
     let excess = (rss_base - n as f64).max(free.gain).max(1e-12);
-    let scored = score::score_effects(&ctx, &gls, &r0, excess);
+    let (scored, designs) = score::score_effects(&ctx, &gls, &r0, excess);
 
     let nruns = runs.len();
     let set_fit = if scored.is_empty() {
         None
     } else {
-        set::attribute(&ctx, &gls, excess, nruns)
+        set::attribute(&ctx, &gls, excess, nruns, designs)
     };
     let (cause, after, top) = if scored.is_empty() && !something {
         let none = causes::none(&base.shapes, &floor.r_poly, &gap, sigma);

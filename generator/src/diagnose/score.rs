@@ -19,7 +19,7 @@ pub(super) struct Scored {
 }
 
 /// The effects that lower the gap significantly (F test at [`ALPHA`]),
-/// best (lowest criterion) first. `r0` is the baseline's residual scaled
+/// best (lowest criterion) first, and every effect's design on `r0`. `r0` is the baseline's residual scaled
 /// by 1/σ, for choosing the effects' non-linear parameters; `excess` the
 /// gap's excess over the noise floor, in units of σ².
 pub(super) fn score_effects(
@@ -27,12 +27,13 @@ pub(super) fn score_effects(
     gls: &Gls<'_>,
     r0: &[f64],
     excess: f64,
-) -> Vec<Scored> {
+) -> (Vec<Scored>, Vec<Design>) {
     // The quick score of a trial design: how far it lowers the baseline's
     // residual on its own (in units of σ²).
     let mut score = |d: &Design| -> f64 { quick_score(d, r0, gls.sd, gls.obs) };
     let ln_n = (gls.sd.len() as f64).ln();
     let mut scored: Vec<Scored> = Vec::new();
+    let mut designs: Vec<Design> = Vec::new();
     for kind in EffectKind::ALL {
         let Some(design) = kind
             .definition()
@@ -41,12 +42,13 @@ pub(super) fn score_effects(
         else {
             continue;
         };
+        designs.push(design.clone());
         if let Some(s) = score_one(gls, design, ln_n, excess) {
             scored.push(s);
         }
     }
     scored.sort_by(|a, b| a.crit.total_cmp(&b.crit));
-    scored
+    (scored, designs)
 }
 
 /// One effect's fit together with the baseline, if it lowers the gap

@@ -392,13 +392,18 @@ struct Trial {
 }
 
 /// The set attribution (see the module). `excess` is the gap's excess over
-/// the noise floor (σ²); `None` when no effect is kept.
+/// the noise floor (σ²); `first` every effect's design on the baseline's
+/// residual (what the empty set leaves: the first step takes them as they
+/// are instead of searching their non-linear parameters again). `None`
+/// when no effect is kept.
 pub(super) fn attribute(
     ctx: &Context<'_>,
     gls: &Gls<'_>,
     excess: f64,
     nruns: usize,
+    first: Vec<Design>,
 ) -> Option<(EffectSet, Joint)> {
+    let mut first = Some(first);
     let n = gls.sd.len();
     let ln_n = (n as f64).ln();
     let mut set: Vec<Member> = Vec::new();
@@ -413,14 +418,16 @@ pub(super) fn attribute(
         let res = residual(gls, fit.as_ref());
         let mut score = |d: &Design| -> f64 { quick_score(d, &res, gls.sd, gls.obs) };
         let mut trials: Vec<Trial> = Vec::new();
-        for kind in EffectKind::ALL {
-            if set.iter().any(|m| m.design.kind == *kind) || excluded.contains(kind) {
-                continue;
-            }
-            let Some(design) = kind.definition().design(ctx, &mut score).map(Design::compact)
-            else {
-                continue;
-            };
+        let designs: Vec<Design> = match first.take() {
+            Some(d) => d,
+            None => EffectKind::ALL
+                .iter()
+                .filter(|k| !set.iter().any(|m| m.design.kind == **k) && !excluded.contains(k))
+                .filter_map(|k| k.definition().design(ctx, &mut score).map(Design::compact))
+                .collect(),
+        };
+        for design in designs {
+            let kind = &design.kind.clone();
             let k = design.labels.len();
             if k == 0 {
                 continue;
