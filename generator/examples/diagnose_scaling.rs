@@ -32,7 +32,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let r = gantrycomp::diagnose::diagnose(&cal, &real, &machine)?;
         let s = t.elapsed().as_secs_f64();
         let ratio = last.map_or(String::new(), |(m, ls)| {
-            format!(", ×{:.1} time for ×{:.0} points", s / ls, real.points.len() as f64 / m as f64)
+            format!(
+                ", ×{:.1} time for ×{:.0} points",
+                s / ls,
+                real.points.len() as f64 / m as f64
+            )
         });
         println!(
             "{} points: {s:.3} s (first cause {}{ratio})",

@@ -112,7 +112,10 @@ fn sets_of_effects_are_attributed_right() {
         let c = case(&spec, Options::default());
         let r = run(&c);
         let first = r.cause.first().map_or("", |c| c.effect.as_str());
-        let set: Vec<&SetEffect> = r.set.as_ref().map_or(vec![], |s| s.effects.iter().collect());
+        let set: Vec<&SetEffect> = r
+            .set
+            .as_ref()
+            .map_or(vec![], |s| s.effects.iter().collect());
         let names: Vec<&str> = set.iter().map(|e| e.effect.as_str()).collect();
         let truth: Vec<&str> = c.effects.iter().map(|e| e.effect).collect();
         let shrink = r.set.as_ref().map_or(f64::NAN, |s| s.held_out_shrink_pct);
@@ -126,7 +129,10 @@ fn sets_of_effects_are_attributed_right() {
                 if names.len() >= 2 && names[..2] == truth[..] {
                     shrinks.push(shrink);
                 }
-                ("pairs", names.len() >= 2 && names[..2] == truth[..] && shrink >= 70.0)
+                (
+                    "pairs",
+                    names.len() >= 2 && names[..2] == truth[..] && shrink >= 70.0,
+                )
             }
             // A single effect: the accepted set's top (by contribution),
             // or the first cause where there is no set.

@@ -79,7 +79,12 @@ pub(super) fn free_descriptions(
         // An offset per run: as many columns as runs, eliminated run by run.
         let runs = RunSums::new(problem, obs, sd, idx);
         let (objective, rank) = problem.solve_groups(&runs.sums);
-        consider(rss_base - objective, rank, alpha, "an offset per run".into());
+        consider(
+            rss_base - objective,
+            rank,
+            alpha,
+            "an offset per run".into(),
+        );
         if let Some((delta, t0, breaks)) = datum_change(problem, &runs, rss_base) {
             consider(
                 delta,

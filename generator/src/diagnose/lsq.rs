@@ -449,7 +449,11 @@ mod tests {
         let dense = p.solve(Some(&p.candidate(&per_group, 5)), None);
         let sums = p.group_sums(5, |i| Some((group(i), 1.0 + 0.05 * (i % 3) as f64)));
         let (obj, rank) = p.solve_groups(&sums);
-        assert!((obj - dense.objective).abs() < 1e-9, "{obj} {}", dense.objective);
+        assert!(
+            (obj - dense.objective).abs() < 1e-9,
+            "{obj} {}",
+            dense.objective
+        );
         assert_eq!(rank, 5);
         let dense = p.solve(Some(&p.candidate(&tail, 1)), None);
         let mut c = DVector::zeros(2);

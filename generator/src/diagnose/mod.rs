@@ -29,26 +29,30 @@
 //!   `shrink_pct` compares the two on the runs that carry the effect.
 
 mod baseline;
-mod causes;
 mod free;
+mod holdout;
 mod lsq;
 mod noise;
 mod nuisance;
 mod score;
 pub mod set;
+mod stats;
 mod text;
 pub mod uncertainty;
+mod verdict;
 
 use crate::core::components::{Component, Kind};
 use crate::core::error::{Error, Result};
 use crate::core::machine::Machine;
-use crate::effects::{Context, Design, EffectKind, Obs, Param, Rows, RunInfo, SourceCal};
+use crate::effects::{Context, Design, EffectKind, Obs, Param, RunInfo, SourceCal};
 use crate::input::{Direction, Measurements, MoveAxis, Point};
 use crate::model::{ComponentModel, ErrorModel};
 use baseline::{Baseline, CalStats};
+use holdout::{after_top, folds};
 use nalgebra::{DMatrix, DVector};
 use noise::Noise;
 use serde::Serialize;
+use stats::threshold;
 use std::collections::BTreeMap;
 
 /// Size of the gap.
@@ -188,35 +192,9 @@ pub struct Report {
     pub prediction_uncertainty: uncertainty::PredictionUncertainty,
 }
 
-/// Upper quantile of χ²(n) at z standard deviations (Wilson–Hilferty).
-fn chi2_quantile(n: f64, z: f64) -> f64 {
-    let a = 2.0 / (9.0 * n);
-    n * (1.0 - a + z * a.sqrt()).powi(3)
-}
 /// Level of the tests.
 const ALPHA: f64 = 0.001;
 
-/// The threshold of a drop `Δ` of the objective (in units of the
-/// estimated σ²) by `k` parameters at level `alpha`, σ² being estimated on
-/// `df` degrees of freedom: `k·F⁻¹(1 − alpha; k, df)` (an F test).
-fn threshold(k: f64, df: f64, alpha: f64) -> f64 {
-    let k = k.max(1.0);
-    let df = df.max(1.0);
-    let (mut lo, mut hi) = (0.0, chi2_quantile(k, normal_quantile(1.0 - alpha)) / k);
-    while crate::analysis::stats::f_sf(hi, k, df) > alpha {
-        lo = hi;
-        hi *= 2.0;
-    }
-    for _ in 0..60 {
-        let mid = 0.5 * (lo + hi);
-        if crate::analysis::stats::f_sf(mid, k, df) > alpha {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    k * hi
-}
 /// Level of the lack-of-fit test of the calibration curves (reported).
 const LACK_OF_FIT_ALPHA: f64 = 0.01;
 /// Level at which the baseline takes the calibration's residual table
@@ -449,7 +427,7 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
         set::attribute(&ctx, &gls, excess, nruns, designs)
     };
     let (cause, after, top) = if scored.is_empty() && !something {
-        let none = causes::none(&base.shapes, &floor.r_poly, &gap, sigma);
+        let none = verdict::none(&base.shapes, &floor.r_poly, &gap, sigma);
         (vec![none], None, None)
     } else if let Some(t) = top_and_effects(
         &gls,
@@ -463,20 +441,34 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     ) {
         (t.0, Some(t.1), Some(t.2))
     } else {
-        (vec![causes::no_effect(&gls, gap.rms_um, sigma)], None, None)
+        (
+            vec![verdict::no_effect(&gls, gap.rms_um, sigma)],
+            None,
+            None,
+        )
     };
     // A gap within the expected spread of the points (noise and the
     // calibration's own uncertainty) is no evidence of an effect.
     let judged_on = match (&set_fit, scored.first()) {
-        (Some((_, j)), _) => Some(uncertainty::carrying(&j.rows, &j.sol.theta, |i| obs[i].run, nruns)),
-        (None, Some(b)) => Some(uncertainty::carrying(&b.scaled, &b.sol.theta, |i| obs[i].run, nruns)),
+        (Some((_, j)), _) => Some(uncertainty::carrying(
+            &j.rows,
+            &j.sol.theta,
+            |i| obs[i].run,
+            nruns,
+        )),
+        (None, Some(b)) => Some(uncertainty::carrying(
+            &b.scaled,
+            &b.sol.theta,
+            |i| obs[i].run,
+            nruns,
+        )),
         _ => None,
     };
     let within = judged_on.and_then(|on| spread.within(&problem.r, &on, df_sigma, ALPHA));
     let (cause, after, top, set_fit) = match within {
         Some(finer) if cause.first().is_some_and(|c| c.effect != "none") => {
             let summary = spread.summary(&sd);
-            let mut list = vec![causes::within_uncertainty(&gap, sigma, &summary, finer)];
+            let mut list = vec![verdict::within_uncertainty(&gap, sigma, &summary, finer)];
             list.extend(cause.into_iter().filter(|c| c.kind.is_some()));
             (list, None, None, None)
         }
@@ -566,13 +558,13 @@ fn top_and_effects(
     // effects (a second effect leaves less of the gap than the first
     // alone), else the top effect.
     let judged = match set_fit {
-        Some((s, j)) if s.effects.len() >= 2 => causes::Judged::set(s, j),
-        _ => causes::Judged::top(best, &after),
+        Some((s, j)) if s.effects.len() >= 2 => verdict::Judged::set(s, j),
+        _ => verdict::Judged::top(best, &after),
     };
-    let mut cause: Vec<Cause> = causes::top_verdict(gls, free, &judged, &after)
+    let mut cause: Vec<Cause> = verdict::top_verdict(gls, free, &judged, &after)
         .into_iter()
         .collect();
-    cause.extend(causes::effect_causes(scored, pts));
+    cause.extend(verdict::effect_causes(scored, pts));
     let top_coef: Vec<f64> = best.sol.theta.iter().copied().collect();
     Some((cause, after, (best.design.clone(), top_coef)))
 }
@@ -717,92 +709,6 @@ fn lack_of_fit_notes(base: &Baseline<'_>) -> Vec<LackOfFitNote> {
         .collect()
 }
 
-/// How far: the held-out gap before and after the top effect `best`, by
-/// cross-validation over the folds of runs.
-fn after_top(
-    gls: &Gls<'_>,
-    best: &score::Scored,
-    nruns: usize,
-    scheme: &str,
-    folds: usize,
-) -> After {
-    let def = best.design.kind.definition();
-    let cv = cross_validate(
-        gls.problem,
-        &best.cand,
-        &best.scaled,
-        &best.sol,
-        gls.obs,
-        nruns,
-        gls.sd,
-    );
-    After {
-        effect: def.name().into(),
-        rms_um: cv.after_rms,
-        max_um: cv.after_max,
-        shrink_pct: if cv.before_rms > 0.0 {
-            100.0 * (1.0 - cv.after_rms / cv.before_rms)
-        } else {
-            0.0
-        },
-        before_rms_um: cv.before_rms,
-        scheme: scheme.to_string(),
-        folds,
-        held_out_runs: cv.runs,
-        held_out_points: cv.points,
-        unpredictable_runs: cv.unpredictable_runs,
-    }
-}
-
-/// The standard normal quantile (Acklam's rational approximation, relative
-/// error < 1.2·10⁻⁹).
-fn normal_quantile(p: f64) -> f64 {
-    const A: [f64; 6] = [
-        -3.969_683_028_665_376e1,
-        2.209_460_984_245_205e2,
-        -2.759_285_104_469_687e2,
-        1.383_577_518_672_69e2,
-        -3.066_479_806_614_716e1,
-        2.506_628_277_459_239,
-    ];
-    const B: [f64; 5] = [
-        -5.447_609_879_822_406e1,
-        1.615_858_368_580_409e2,
-        -1.556_989_798_598_866e2,
-        6.680_131_188_771_972e1,
-        -1.328_068_155_288_572e1,
-    ];
-    const C: [f64; 6] = [
-        -7.784_894_002_430_293e-3,
-        -3.223_964_580_411_365e-1,
-        -2.400_758_277_161_838,
-        -2.549_732_539_343_734,
-        4.374_664_141_464_968,
-        2.938_163_982_698_783,
-    ];
-    const D: [f64; 4] = [
-        7.784_695_709_041_462e-3,
-        3.224_671_290_700_398e-1,
-        2.445_134_137_142_996,
-        3.754_408_661_907_416,
-    ];
-    let p = p.clamp(1e-300, 1.0 - 1e-16);
-    let tail = |q: f64| {
-        (((((C[0] * q + C[1]) * q + C[2]) * q + C[3]) * q + C[4]) * q + C[5])
-            / ((((D[0] * q + D[1]) * q + D[2]) * q + D[3]) * q + 1.0)
-    };
-    if p < 0.02425 {
-        tail((-2.0 * p.ln()).sqrt())
-    } else if p > 1.0 - 0.02425 {
-        -tail((-2.0 * (1.0 - p).ln()).sqrt())
-    } else {
-        let q = p - 0.5;
-        let r = q * q;
-        (((((A[0] * r + A[1]) * r + A[2]) * r + A[3]) * r + A[4]) * r + A[5]) * q
-            / (((((B[0] * r + B[1]) * r + B[2]) * r + B[3]) * r + B[4]) * r + 1.0)
-    }
-}
-
 /// `bᵀ(FᵀF)⁺b` with `b = Fᵀr0`: how far design `d` alone lowers the
 /// baseline's residual `r0` (scaled by 1/σ), in units of σ². With
 /// `d.detrend`, a quadratic along each run is taken out of features and
@@ -894,167 +800,6 @@ fn quick_score(d: &Design, r0: &[f64], sd: &[f64], obs: &[Obs]) -> f64 {
         }
     }
     s
-}
-
-/// Folds of runs: `(fold of each point, folds, scheme)`.
-fn folds(pts: &[&Point], runs: &[RunInfo], run_of: &[usize]) -> (Vec<usize>, usize, &'static str) {
-    if runs.len() < 2 {
-        return (
-            (0..pts.len()).map(|i| i % 2).collect(),
-            2,
-            "alternate points",
-        );
-    }
-    // Each run's stratum: component, axis, direction, feed, the other
-    // axes' positions, then its time.
-    let mut first: Vec<Option<&Point>> = vec![None; runs.len()];
-    for (p, &k) in pts.iter().zip(run_of) {
-        if first[k].is_none_or(|q| p.time_s < q.time_s) {
-            first[k] = Some(p);
-        }
-    }
-    let mut order: Vec<usize> = (0..runs.len()).collect();
-    // Every run has a point (runs come from the points).
-    let key = |k: usize| {
-        let p = first[k]?;
-        let other: Vec<i64> = (0..3)
-            .filter(|&a| {
-                p.component.moving_axis().is_none_or(|m| m.index() != a)
-                    && !matches!(p.axis, MoveAxis::One(m) if m.index() == a)
-            })
-            .map(|a| p.pos_mm[a].round() as i64)
-            .collect();
-        Some((
-            p.component,
-            p.axis,
-            p.direction,
-            p.feed_mm_min.round() as i64,
-            other,
-        ))
-    };
-    order.sort_by(|&a, &b| {
-        key(a).cmp(&key(b)).then(
-            first[a]
-                .map_or(0.0, |p| p.time_s)
-                .total_cmp(&first[b].map_or(0.0, |p| p.time_s)),
-        )
-    });
-    let folds = runs.len().min(10);
-    let mut fold_of_run = vec![0; runs.len()];
-    for (rank, &k) in order.iter().enumerate() {
-        fold_of_run[k] = rank % folds;
-    }
-    let scheme = if folds == runs.len() {
-        "leave-one-run-out"
-    } else {
-        "k-fold by run"
-    };
-    (
-        run_of.iter().map(|&k| fold_of_run[k]).collect(),
-        folds,
-        scheme,
-    )
-}
-
-struct Cv {
-    /// Runs that carry the effect but that no other fold shows it in.
-    unpredictable_runs: usize,
-    before_rms: f64,
-    after_rms: f64,
-    after_max: f64,
-    runs: usize,
-    points: usize,
-}
-
-/// Held-out gap before and after the effect, on the runs that carry it
-/// (where the effect fitted on all points contributes at least 30 % of its
-/// largest run RMS), µm (or µrad). Before: the simulation; after: the
-/// simulation plus the effect, fitted on the other folds together with the
-/// calibration curves' re-fit within their uncertainty (the nuisance).
-/// Points whose effect columns no other fold has (a run that alone shows
-/// the effect) are left out: nothing could predict them.
-fn cross_validate(
-    problem: &lsq::Problem,
-    cand: &lsq::Candidate,
-    scaled: &Rows,
-    full: &lsq::Solution,
-    obs: &[Obs],
-    nruns: usize,
-    sd: &[f64],
-) -> Cv {
-    let n = obs.len();
-    let mut run_ss = vec![(0.0, 0usize); nruns];
-    for (i, o) in obs.iter().enumerate() {
-        let v = lsq::predict(scaled, i, &full.theta);
-        run_ss[o.run].0 += v * v;
-        run_ss[o.run].1 += 1;
-    }
-    let run_rms: Vec<f64> = run_ss
-        .iter()
-        .map(|(s, c)| if *c > 0 { (s / *c as f64).sqrt() } else { 0.0 })
-        .collect();
-    let top = run_rms.iter().copied().fold(0.0, f64::max);
-    let carries: Vec<bool> = run_rms
-        .iter()
-        .map(|&v| top > 0.0 && v >= 0.3 * top)
-        .collect();
-    // A held-out point is predictable only if every effect column it has
-    // also has points in the other folds (a run that alone shows the
-    // effect cannot be predicted from the others).
-    let mut col_folds = vec![vec![0usize; problem.folds]; cand.k];
-    for i in 0..n {
-        for &(j, _) in scaled.row(i) {
-            col_folds[j as usize][problem.fold_of[i]] += 1;
-        }
-    }
-    // Per run: every column any of its points has must have points in
-    // other folds.
-    let mut run_ok = vec![true; nruns];
-    for i in 0..n {
-        let f = problem.fold_of[i];
-        for &(j, _) in scaled.row(i) {
-            let c = &col_folds[j as usize];
-            if c.iter().sum::<usize>() <= c[f] {
-                run_ok[obs[i].run] = false;
-            }
-        }
-    }
-    let supported: Vec<bool> = obs.iter().map(|o| run_ok[o.run]).collect();
-    let mut before = vec![0.0; n];
-    let mut after = vec![0.0; n];
-    for f in 0..problem.folds {
-        let a = problem.solve(Some(cand), Some(f));
-        for i in 0..n {
-            if problem.fold_of[i] != f {
-                continue;
-            }
-            before[i] = sd[i] * problem.r[i];
-            after[i] = sd[i]
-                * (problem.r[i]
-                    - problem.predict_base(i, &a.c0)
-                    - lsq::predict(scaled, i, &a.theta));
-        }
-    }
-    let (mut sb, mut sa, mut mx, mut pts) = (0.0, 0.0, 0.0f64, 0usize);
-    let mut runs = std::collections::BTreeSet::new();
-    for (i, o) in obs.iter().enumerate() {
-        if carries[o.run] && supported[i] {
-            runs.insert(o.run);
-            sb += before[i] * before[i];
-            sa += after[i] * after[i];
-            mx = mx.max(after[i].abs());
-            pts += 1;
-        }
-    }
-    let pts_f = pts.max(1) as f64;
-    Cv {
-        before_rms: (sb / pts_f).sqrt(),
-        after_rms: (sa / pts_f).sqrt(),
-        after_max: mx,
-        runs: runs.len(),
-        points: pts,
-        unpredictable_runs: carries.iter().filter(|&&c| c).count() - runs.len(),
-    }
 }
 
 /// The largest cells of the squared gap: component, axis, direction, feed
@@ -1206,28 +951,4 @@ pub fn plot(
     _report: &Report,
 ) -> Result<String> {
     Ok(analyse(cal, real, machine)?.plot(machine))
-}
-
-#[cfg(test)]
-mod tests {
-    #[test]
-    fn f_thresholds() {
-        // k·F⁻¹(0.999; k, ∞) → χ²: 10.83 for k = 1; F(1, 10) at 0.1 %:
-        // 21.04 (tables).
-        assert!((super::threshold(1.0, 1e7, 0.001) - 10.83).abs() < 0.02);
-        assert!((super::threshold(1.0, 10.0, 0.001) - 21.04).abs() < 0.02);
-        assert!((super::threshold(2.0, 20.0, 0.01) - 2.0 * 5.85).abs() < 0.02);
-    }
-
-    #[test]
-    fn normal_quantiles() {
-        for (p, z) in [
-            (0.975, 1.959_964),
-            (0.999, 3.090_232),
-            (0.5, 0.0),
-            (1e-5, -4.264_891),
-        ] {
-            assert!((super::normal_quantile(p) - z).abs() < 1e-5, "{p}");
-        }
-    }
 }

@@ -261,7 +261,11 @@ pub(super) fn fitted_with_se(
     }
     let mut jac = vec![vec![0.0; k]; params.len()];
     for j in 0..k {
-        let h = cov[(j, j)].max(0.0).sqrt().max(1e-9 * coef[j].abs()).max(1e-12);
+        let h = cov[(j, j)]
+            .max(0.0)
+            .sqrt()
+            .max(1e-9 * coef[j].abs())
+            .max(1e-12);
         let mut up = coef.to_vec();
         let mut down = coef.to_vec();
         up[j] += h;
@@ -513,7 +517,10 @@ pub(super) fn attribute(
         for (alt, _) in close {
             let res = residual(gls, fit.as_ref());
             let mut score = |d: &Design| -> f64 { quick_score(d, &res, gls.sd, gls.obs) };
-            let Some(design) = alt.definition().design(ctx, &mut score).map(Design::compact)
+            let Some(design) = alt
+                .definition()
+                .design(ctx, &mut score)
+                .map(Design::compact)
             else {
                 continue;
             };
@@ -576,7 +583,11 @@ pub(super) fn attribute(
         });
     }
     for e in &mut effects {
-        e.share = if ss_total > 0.0 { e.share / ss_total } else { 0.0 };
+        e.share = if ss_total > 0.0 {
+            e.share / ss_total
+        } else {
+            0.0
+        };
     }
     effects.sort_by(|a, b| b.share.total_cmp(&a.share));
     // The joint shrink on the runs that carry the set.

@@ -53,7 +53,10 @@ pub(super) fn spread(rows: &Rows, prior: &DMatrix<f64>, columns: &[Option<Compon
         u2.push(all);
         u2a.push(ang);
     }
-    Spread { u2, u2_angular: u2a }
+    Spread {
+        u2,
+        u2_angular: u2a,
+    }
 }
 
 /// The prediction's uncertainty in the report (extension
@@ -183,14 +186,18 @@ mod tests {
         // 400 points with u² = 3: a gap of RMS 2σ is 4σ² per point against
         // the noise (far above the floor) but 1 against the spread.
         let n = 400;
-        let r: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 2.0 } else { -2.0 }).collect();
+        let r: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { 2.0 } else { -2.0 })
+            .collect();
         let s = spread_of(vec![3.0; n]);
         let all = vec![true; n];
         let f = s.within(&r, &all, 1e6, 0.001).expect("within");
         // Σu² = 1200, excess = 1600 − 400: N = √1 → at least 2.
         assert_eq!(f, 2.0);
         // The same gap with a small prediction uncertainty stands out.
-        assert!(spread_of(vec![0.1; n]).within(&r, &all, 1e6, 0.001).is_none());
+        assert!(spread_of(vec![0.1; n])
+            .within(&r, &all, 1e6, 0.001)
+            .is_none());
         // Only the points where the explanation shows count: a large gap
         // on points of small uncertainty is not within it.
         let mut u2 = vec![3.0; n];
@@ -199,7 +206,9 @@ mod tests {
         assert!(spread_of(u2).within(&r, &on, 1e6, 0.001).is_none());
         // A gap at the noise floor is not "within the calibration's
         // uncertainty": nothing to explain there.
-        let quiet: Vec<f64> = (0..n).map(|i| if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        let quiet: Vec<f64> = (0..n)
+            .map(|i| if i % 2 == 0 { 1.0 } else { -1.0 })
+            .collect();
         assert!(s.within(&quiet, &all, 1e6, 0.001).is_none());
     }
 }

@@ -284,7 +284,17 @@ impl Definition for Def {
         // 1 σ² at ±√(2/−s″) (Gauss–Newton on the one non-linear parameter).
         let lead_se = {
             let h = lead * 1e-4;
-            let mut at = |l: f64| score(&build(ctx, &seen, &labels, &nodes, l, l / STEPS_PER_LEAD, None));
+            let mut at = |l: f64| {
+                score(&build(
+                    ctx,
+                    &seen,
+                    &labels,
+                    &nodes,
+                    l,
+                    l / STEPS_PER_LEAD,
+                    None,
+                ))
+            };
             let (s0, sp, sm) = (at(lead), at(lead + h), at(lead - h));
             let curv = (sp - 2.0 * s0 + sm) / (h * h);
             (curv < 0.0 && curv.is_finite()).then(|| (2.0 / -curv).sqrt())

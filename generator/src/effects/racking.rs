@@ -60,9 +60,7 @@ impl Definition for Def {
                     let v = match form {
                         Form::Linear => -(o.pos_mm[0] / 1000.0) * (o.pos_mm[1] - yc) * 1e-3,
                         // η·(EXX2 − EXX1) = ((y − y_c)/L)·(−racking·L/1000).
-                        Form::DriveDifference => {
-                            -(o.pos_mm[1] - yc) * ctx.racking_urad[i] * 1e-3
-                        }
+                        Form::DriveDifference => -(o.pos_mm[1] - yc) * ctx.racking_urad[i] * 1e-3,
                     };
                     let j = cols.col(form.label());
                     rows.push(j, v);
@@ -161,7 +159,11 @@ impl Form {
     }
     /// The form of a racking design.
     pub fn of(design: &Design) -> Form {
-        if design.labels.iter().any(|l| l == Form::DriveDifference.label()) {
+        if design
+            .labels
+            .iter()
+            .any(|l| l == Form::DriveDifference.label())
+        {
             Form::DriveDifference
         } else {
             Form::Linear

@@ -150,7 +150,12 @@ impl Definition for Def {
         // a deflection that is not symmetric about mid-span. The skewed
         // form has two more columns; it is taken only when it lowers the
         // gap by more than a χ²(2) at 0.1 % beyond the best symmetric one.
-        let skewed = (SagShape::PointLoad, y1, g.drive_spacing_mm, "between the X drives");
+        let skewed = (
+            SagShape::PointLoad,
+            y1,
+            g.drive_spacing_mm,
+            "between the X drives",
+        );
         for (form, (shape, y0, span, where_)) in spans(ctx)
             .into_iter()
             .map(|s| (false, s))

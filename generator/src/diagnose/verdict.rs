@@ -1,12 +1,14 @@
-//! The causes of the diagnosis: `none`, the `unexplained` verdicts and the
-//! scored effects, each with its evidence in words.
+//! The verdict of the diagnosis, its rules in one place: `none` (at the
+//! noise floor, or within the calibration's own uncertainty), the
+//! `unexplained` verdicts on the top effect or the accepted set, and the
+//! scored effects as causes — each with its evidence in words.
 
 use super::baseline::Shape;
 use super::free::{datum_explains, free_beats, static_shape_beyond, Free};
+use super::lsq;
 use super::score::Scored;
 use super::set::{fitted_with_se, EffectSet, Joint};
 use super::uncertainty::PredictionUncertainty;
-use super::lsq;
 use super::{correlation, threshold, After, Cause, Gap, Gls, ALPHA, MIN_SHRINK_PCT};
 use crate::core::components::Component;
 use crate::effects::{Design, EffectKind, Param, Rows};
