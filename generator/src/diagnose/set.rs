@@ -398,15 +398,16 @@ struct Trial {
 /// The set attribution (see the module). `excess` is the gap's excess over
 /// the noise floor (σ²); `first` every effect's design on the baseline's
 /// residual (what the empty set leaves: the first step takes them as they
-/// are instead of searching their non-linear parameters again). `None`
-/// when no effect is kept.
+/// are instead of searching their non-linear parameters again). When no
+/// effect is kept: why the first was not (`None` when none was
+/// significant).
 pub(super) fn attribute(
     ctx: &Context<'_>,
     gls: &Gls<'_>,
     excess: f64,
     nruns: usize,
     first: Vec<Design>,
-) -> Option<(EffectSet, Joint)> {
+) -> Result<(EffectSet, Joint), Option<Rejected>> {
     let mut first = Some(first);
     let n = gls.sd.len();
     let ln_n = (n as f64).ln();
@@ -545,7 +546,9 @@ pub(super) fn attribute(
             }
         }
     }
-    let fit = fit?;
+    let Some(fit) = fit else {
+        return Err(rejected.pop());
+    };
     // Contributions, shares and parameters from the joint fit.
     let inflate = (fit.sol.objective / (n.saturating_sub(fit.k).max(1)) as f64)
         .sqrt()
@@ -634,5 +637,5 @@ pub(super) fn attribute(
         indistinct,
         rejected,
     };
-    Some((set, fit))
+    Ok((set, fit))
 }
