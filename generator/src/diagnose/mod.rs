@@ -421,13 +421,10 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let (scored, designs) = score::score_effects(&ctx, &gls, &r0, excess);
 
     let nruns = runs.len();
-    let (set_fit, set_rejected) = if scored.is_empty() {
-        (None, None)
+    let set_fit = if scored.is_empty() {
+        None
     } else {
-        match set::attribute(&ctx, &gls, excess, nruns, designs) {
-            Ok(s) => (Some(s), None),
-            Err(r) => (None, r),
-        }
+        set::attribute(&ctx, &gls, excess, nruns, designs)
     };
     let (cause, after, top) = if scored.is_empty() && !something {
         let none = verdict::none(&base.shapes, &floor.r_poly, &gap, sigma);
@@ -449,16 +446,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
             None,
             None,
         )
-    };
-    // An effect that fits but whose held-out gain the set attribution
-    // does not find beyond its uncertainty predicts nothing.
-    let (cause, after, top) = match (&set_rejected, cause.first()) {
-        (Some(r), Some(c)) if c.kind.is_some() => {
-            let mut list = vec![verdict::not_predicted(r)];
-            list.extend(cause);
-            (list, None, None)
-        }
-        _ => (cause, after, top),
     };
     // A gap within the expected spread of the points (noise and the
     // calibration's own uncertainty) is no evidence of an effect.

@@ -398,16 +398,15 @@ struct Trial {
 /// The set attribution (see the module). `excess` is the gap's excess over
 /// the noise floor (σ²); `first` every effect's design on the baseline's
 /// residual (what the empty set leaves: the first step takes them as they
-/// are instead of searching their non-linear parameters again). When no
-/// effect is kept: why the first was not (`None` when none was
-/// significant).
+/// are instead of searching their non-linear parameters again). `None`
+/// when no effect is kept.
 pub(super) fn attribute(
     ctx: &Context<'_>,
     gls: &Gls<'_>,
     excess: f64,
     nruns: usize,
     first: Vec<Design>,
-) -> Result<(EffectSet, Joint), Option<Rejected>> {
+) -> Option<(EffectSet, Joint)> {
     let mut first = Some(first);
     let n = gls.sd.len();
     let ln_n = (n as f64).ln();
@@ -546,9 +545,7 @@ pub(super) fn attribute(
             }
         }
     }
-    let Some(fit) = fit else {
-        return Err(rejected.pop());
-    };
+    let fit = fit?;
     // Contributions, shares and parameters from the joint fit.
     let inflate = (fit.sol.objective / (n.saturating_sub(fit.k).max(1)) as f64)
         .sqrt()
@@ -637,5 +634,5 @@ pub(super) fn attribute(
         indistinct,
         rejected,
     };
-    Ok((set, fit))
+    Some((set, fit))
 }

@@ -7,7 +7,7 @@ use super::baseline::Shape;
 use super::free::{datum_explains, free_beats, static_shape_beyond, Free};
 use super::lsq;
 use super::score::Scored;
-use super::set::{fitted_with_se, EffectSet, Joint, Rejected};
+use super::set::{fitted_with_se, EffectSet, Joint};
 use super::uncertainty::PredictionUncertainty;
 use super::{correlation, threshold, After, Cause, Gap, Gls, ALPHA, MIN_SHRINK_PCT};
 use crate::core::components::Component;
@@ -120,19 +120,6 @@ pub(super) fn within_uncertainty(
         form: String::new(),
         kind: None,
     }
-}
-
-/// The `unexplained` verdict when the top effect fits the gap but adding it
-/// does not shrink the cross-validated held-out gap beyond the gain's
-/// uncertainty (`r`: the set attribution's reason).
-pub(super) fn not_predicted(r: &Rejected) -> Cause {
-    unexplained(
-        1.0,
-        format!(
-            "the best effect ({}) fits the gap but does not predict runs it was not fitted on: it {}",
-            r.effect, r.reason
-        ),
-    )
 }
 
 /// The `unexplained` cause when the gap is above the noise floor σ
