@@ -7,6 +7,7 @@ use super::lsq;
 use super::{threshold, ALPHA};
 use crate::core::components::Component;
 use crate::effects::{Obs, Rows};
+use nalgebra::DVector;
 use std::collections::BTreeMap;
 
 /// Free descriptions of the gap, per measured component: an offset against
@@ -56,22 +57,34 @@ pub(super) fn free_descriptions(
     };
     for (c, idx) in &comps {
         let mut best: Option<Best> = None;
-        for (rows, k, what) in component_descriptions(obs, sd, idx) {
-            if k == 0 {
-                continue;
-            }
-            if what.starts_with("a shape") {
-                free.shapes.push((*c, rows.clone(), k));
-            }
-            let cand = problem.candidate(&rows, k);
-            let sol = problem.solve(Some(&cand), None);
-            let delta = rss_base - sol.objective;
-            if sol.rank > 0 && delta > threshold(sol.rank as f64, df_sigma, alpha) {
-                let gain = delta - sol.rank as f64;
+        let mut consider = |objective: f64, rank: usize, what: &str| {
+            let delta = rss_base - objective;
+            if rank > 0 && delta > threshold(rank as f64, df_sigma, alpha) {
+                let gain = delta - rank as f64;
                 if best.as_ref().is_none_or(|b| gain > b.0) {
-                    best = Some((gain, delta, sol.rank, what.to_string()));
+                    best = Some((gain, delta, rank, what.to_string()));
                 }
             }
+        };
+        let [datum, shape] = component_descriptions(obs, sd, idx);
+        let (rows, k, what) = datum;
+        let sol = problem.solve(Some(&problem.candidate(&rows, k)), None);
+        consider(sol.objective, sol.rank, what);
+        // An offset per run: as many columns as runs, profiled out in
+        // the baseline's size (`solve_group_offsets`), never a dense
+        // runs × runs candidate.
+        let mut group: Vec<Option<usize>> = vec![None; obs.len()];
+        let w: Vec<f64> = sd.iter().map(|s| 1.0 / s).collect();
+        for &i in idx {
+            group[i] = Some(obs[i].run);
+        }
+        let (objective, rank) = problem.solve_group_offsets(&group, &w);
+        consider(objective, rank, "an offset per run");
+        let (rows, k, what) = shape;
+        if k > 0 {
+            free.shapes.push((*c, rows.clone(), k));
+            let sol = problem.solve(Some(&problem.candidate(&rows, k)), None);
+            consider(sol.objective, sol.rank, what);
         }
         if let Some((delta, t0, breaks)) = datum_change(problem, obs, sd, idx, rss_base) {
             if delta > threshold(1.0, df_sigma, alpha / breaks.max(1) as f64) {
@@ -96,20 +109,14 @@ pub(super) fn free_descriptions(
 }
 
 /// The fixed descriptions of the gap of one component (points `idx`,
-/// ascending): a datum offset, an offset per run and a shape along its own
-/// positions, each as (rows scaled by 1/σ, columns, what).
+/// ascending): a datum offset and a shape along its own positions, each as
+/// (rows scaled by 1/σ, columns, what). (The offset per run is
+/// [`lsq::Problem::solve_group_offsets`].)
 fn component_descriptions(
     obs: &[Obs],
     sd: &[f64],
     idx: &[usize],
-) -> [(Rows, usize, &'static str); 3] {
-    // Offsets per run.
-    let mut run_col: BTreeMap<usize, usize> = BTreeMap::new();
-    for &i in idx {
-        let k = run_col.len();
-        run_col.entry(obs[i].run).or_insert(k);
-    }
-    let mut offsets = Rows::default();
+) -> [(Rows, usize, &'static str); 2] {
     let mut datum = Rows::default();
     // Shape over the component's own positions.
     let mut xs: Vec<f64> = idx.iter().map(|&i| obs[i].own_pos_mm()).collect();
@@ -122,7 +129,6 @@ fn component_descriptions(
     for (i, (o, s)) in obs.iter().zip(sd).enumerate() {
         if next < idx.len() && idx[next] == i {
             next += 1;
-            offsets.push(run_col[&o.run], 1.0 / s);
             datum.push(0, 1.0 / s);
             if let Some(sp) = &spline {
                 let (j, b) = sp.basis(o.own_pos_mm());
@@ -131,13 +137,11 @@ fn component_descriptions(
                 }
             }
         }
-        offsets.end_row();
         datum.end_row();
         shape.end_row();
     }
     [
         (datum, 1, "an offset"),
-        (offsets, run_col.len(), "an offset per run"),
         (
             shape,
             spline.as_ref().map_or(0, |s| s.len()),
@@ -165,23 +169,50 @@ fn datum_change(
     let mut times: Vec<f64> = run_start.values().copied().collect();
     times.sort_by(f64::total_cmp);
     let breaks = times.len().saturating_sub(1);
+    // The step column from `t0` on is the sum of the runs' own columns
+    // from `t0` on: each run's sums once, then suffix sums over the run
+    // starts, latest first — linear in the points and runs, where one
+    // candidate per start was runs × points.
+    let mut per_start: BTreeMap<u64, (DVector<f64>, f64, f64)> = BTreeMap::new();
+    let key = |t: f64| {
+        // Total order of the starts as u64 (finite times ≥ 0 here, but any
+        // sign sorts right).
+        let b = t.to_bits();
+        if t.is_sign_negative() {
+            !b
+        } else {
+            b | (1 << 63)
+        }
+    };
+    for &i in idx {
+        let t = run_start[&obs[i].run];
+        let b = 1.0 / sd[i];
+        let acc = per_start
+            .entry(key(t))
+            .or_insert_with(|| (DVector::zeros(problem.m0), 0.0, 0.0));
+        for &(a, va) in problem.rows.row(i) {
+            acc.0[a as usize] += va * b;
+        }
+        acc.1 += b * b;
+        acc.2 += b * problem.r[i];
+    }
+    let (x0, base_obj) = problem.base_solution();
+    let mut from: BTreeMap<u64, (f64, usize)> = BTreeMap::new();
+    let mut sum = (DVector::<f64>::zeros(problem.m0), 0.0, 0.0);
+    for (&k, (c, d, e)) in per_start.iter().rev() {
+        sum.0 += c;
+        sum.1 += d;
+        sum.2 += e;
+        from.insert(
+            k,
+            problem.solve_column_with(&x0, base_obj, &sum.0, sum.1, sum.2),
+        );
+    }
     let mut step_best: Option<(f64, f64)> = None; // (delta, time)
     for &t0 in times.iter().skip(1) {
-        let mut rows = Rows::default();
-        let mut next = 0;
-        for (i, (o, s)) in obs.iter().zip(sd).enumerate() {
-            if next < idx.len() && idx[next] == i {
-                next += 1;
-                if run_start[&o.run] >= t0 {
-                    rows.push(0, 1.0 / s);
-                }
-            }
-            rows.end_row();
-        }
-        let cand = problem.candidate(&rows, 1);
-        let sol = problem.solve(Some(&cand), None);
-        let delta = rss_base - sol.objective;
-        if sol.rank > 0 && step_best.as_ref().is_none_or(|b| delta > b.0) {
+        let (objective, rank) = from[&key(t0)];
+        let delta = rss_base - objective;
+        if rank > 0 && step_best.as_ref().is_none_or(|b| delta > b.0) {
             step_best = Some((delta, t0));
         }
     }

@@ -220,6 +220,111 @@ impl Problem {
         }
     }
 
+    /// `G⁻¹·b` of the normal matrix over all points (Cholesky, else LU,
+    /// else zero: as [`Problem::solve`]).
+    fn solve_total(&self, b: &DVector<f64>) -> DVector<f64> {
+        match &self.chol_total {
+            Some(ch) => ch.solve(b),
+            None => self
+                .g_total
+                .clone()
+                .lu()
+                .solve(b)
+                .unwrap_or_else(|| b * 0.0),
+        }
+    }
+
+    /// [`Problem::solve`] on all points with a one-column candidate given by
+    /// its sums over all points — `c = Σ bᵢ·aᵢ` over the baseline columns,
+    /// `d = Σ bᵢ²`, `e = Σ bᵢ·rᵢ` (`bᵢ` the column, scaled like the rows):
+    /// `(objective, rank)`, in `O(m0²)` with
+    /// no candidate matrices (a datum change searched over thousands of
+    /// run starts); `x0` and `base_obj` are [`Problem::base_solution`].
+    pub fn solve_column_with(
+        &self,
+        x0: &DVector<f64>,
+        base_obj: f64,
+        c: &DVector<f64>,
+        d: f64,
+        e: f64,
+    ) -> (f64, usize) {
+        let gc = self.solve_total(c);
+        let s = d - c.dot(&gc);
+        let t = e - c.dot(x0);
+        // The rank rule of `solve` for one column: its eigenvalue is `s`.
+        if s > 1e-12 {
+            (base_obj - t * t / s, 1)
+        } else {
+            (base_obj, 0)
+        }
+    }
+
+    /// The baseline's solution on all points and its objective.
+    pub fn base_solution(&self) -> (DVector<f64>, f64) {
+        let x0 = self.solve_total(&self.gv_total);
+        let obj = self.rr_total - self.gv_total.dot(&x0);
+        (x0, obj)
+    }
+
+    /// [`Problem::solve`] on all points with one offset per group as the
+    /// candidate (column `group[i]` is `w[i]` at point `i`, no column for
+    /// `None`): `(objective, rank)`. The offsets are profiled out instead of
+    /// solved for: for fixed baseline coefficients each group's offset is
+    /// its weighted mean residual, which leaves the normal matrix `G −
+    /// Σ_g u_g·u_gᵀ/W_g` (`u_g = Σ wᵢ·aᵢ`, `W_g = Σ wᵢ²` over the group) of
+    /// the baseline's size. Memory and time are linear in the points and
+    /// independent of the number of groups (the candidate matrices of
+    /// `solve` are groups × groups per fold: 26 GB for 18 000 runs).
+    /// The rank of the offsets beyond the baseline is `groups − (m0 −
+    /// rank(G'))` (the ranks of the two Schur complements of one matrix).
+    pub fn solve_group_offsets(&self, group: &[Option<usize>], w: &[f64]) -> (f64, usize) {
+        let m0 = self.m0;
+        let mut order: Vec<usize> = (0..group.len()).filter(|&i| group[i].is_some()).collect();
+        order.sort_by_key(|&i| group[i]);
+        let mut g = self.g_total.clone();
+        let mut gv = self.gv_total.clone();
+        let mut rr = self.rr_total;
+        let mut groups = 0usize;
+        let mut start = 0;
+        while start < order.len() {
+            let id = group[order[start]];
+            let mut end = start;
+            let mut u = DVector::<f64>::zeros(m0);
+            let (mut ww, mut q) = (0.0, 0.0);
+            while end < order.len() && group[order[end]] == id {
+                let i = order[end];
+                let wi = w[i];
+                for &(a, va) in self.rows.row(i) {
+                    u[a as usize] += va * wi;
+                }
+                ww += wi * wi;
+                q += wi * self.r[i];
+                end += 1;
+            }
+            start = end;
+            if !(ww > 0.0) {
+                continue;
+            }
+            groups += 1;
+            g.ger(-1.0 / ww, &u, &u, 1.0);
+            gv.axpy(-q / ww, &u, 1.0);
+            rr -= q * q / ww;
+        }
+        let g = (&g + g.transpose()) * 0.5;
+        let eig = g.symmetric_eigen();
+        let scale = (0..m0).map(|d| self.g_total[(d, d)]).fold(0.0, f64::max);
+        let mut rank_g = 0;
+        let mut fitted = 0.0;
+        for (j, &ev) in eig.eigenvalues.iter().enumerate() {
+            if ev > 1e-9 * scale.max(1e-300) && ev > 1e-12 {
+                rank_g += 1;
+                let v = eig.eigenvectors.column(j);
+                fitted += v.dot(&gv).powi(2) / ev;
+            }
+        }
+        ((rr - fitted), (groups + rank_g).saturating_sub(m0))
+    }
+
     /// The baseline's prediction at point `i` (scaled by 1/σ).
     pub fn predict_base(&self, i: usize, c0: &DVector<f64>) -> f64 {
         self.rows
@@ -241,6 +346,105 @@ pub fn predict(rows: &Rows, i: usize, theta: &DVector<f64>) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A baseline of two columns (an offset, a slope with a prior) and
+    /// points in `groups` groups with uneven weights.
+    fn grouped(groups: usize) -> (Problem, Vec<Option<usize>>, Vec<f64>) {
+        let n = 40;
+        let mut base = Rows::default();
+        let mut r = Vec::new();
+        let mut group = Vec::new();
+        let mut w = Vec::new();
+        for i in 0..n {
+            let x = i as f64 * 0.25;
+            let wi = 1.0 + (i % 3) as f64 * 0.5;
+            base.push(0, wi);
+            base.push(1, wi * x);
+            base.end_row();
+            r.push(wi * (0.3 + 0.1 * x + ((i * 7 % 11) as f64 - 5.0) * 0.05 + (i % groups) as f64));
+            // Point 5 in no group.
+            group.push((i != 5).then_some(i % groups));
+            w.push(wi);
+        }
+        let mut prior = DMatrix::zeros(2, 2);
+        prior[(1, 1)] = 0.7;
+        let folds: Vec<usize> = (0..n).map(|i| i % 4).collect();
+        (Problem::new(2, base, r, prior, folds, 4), group, w)
+    }
+
+    #[test]
+    fn group_offsets_equal_the_dense_candidate() {
+        for groups in [1, 3, 7] {
+            for all in [false, true] {
+                let (p, mut group, w) = grouped(groups);
+                if all {
+                    group[5] = Some(5 % groups);
+                }
+                let mut rows = Rows::default();
+                for (g, wi) in group.iter().zip(&w) {
+                    if let Some(g) = g {
+                        rows.push(*g, *wi);
+                    }
+                    rows.end_row();
+                }
+                let dense = p.solve(Some(&p.candidate(&rows, groups)), None);
+                let (obj, rank) = p.solve_group_offsets(&group, &w);
+                assert!(
+                    (obj - dense.objective).abs() < 1e-6,
+                    "{groups} {all}: {obj} vs {}",
+                    dense.objective
+                );
+                // One column equal to the baseline's: its Schur complement
+                // is the ridge (1e-12 relative), which the dense rule, with
+                // nothing to compare it to, counts as rank 1.
+                if groups > 1 || !all {
+                    assert_eq!(rank, dense.rank, "{groups} {all}");
+                }
+                // With every point in a group the baseline's offset column
+                // lies in the groups' span; point 5 outside takes it out.
+                assert_eq!(rank, if all { groups - 1 } else { groups });
+            }
+        }
+    }
+
+    #[test]
+    fn one_column_from_its_sums_equals_the_dense_candidate() {
+        let (p, group, w) = grouped(3);
+        let col: Vec<(usize, f64)> = (0..group.len())
+            .filter(|&i| group[i] == Some(2))
+            .map(|i| (i, w[i]))
+            .collect();
+        let mut rows = Rows::default();
+        let mut next = col.iter().peekable();
+        for i in 0..group.len() {
+            if let Some(&&(j, v)) = next.peek() {
+                if j == i {
+                    rows.push(0, v);
+                    next.next();
+                }
+            }
+            rows.end_row();
+        }
+        let dense = p.solve(Some(&p.candidate(&rows, 1)), None);
+        let mut c = DVector::<f64>::zeros(p.m0);
+        let (mut d, mut e) = (0.0, 0.0);
+        for &(i, b) in &col {
+            for &(a, va) in p.rows.row(i) {
+                c[a as usize] += va * b;
+            }
+            d += b * b;
+            e += b * p.r[i];
+        }
+        let (x0, base_obj) = p.base_solution();
+        let (obj, rank) = p.solve_column_with(&x0, base_obj, &c, d, e);
+        assert!(
+            (obj - dense.objective).abs() < 1e-9,
+            "{obj} vs {}",
+            dense.objective
+        );
+        assert_eq!(rank, dense.rank);
+        assert_eq!(rank, 1);
+    }
 
     #[test]
     fn schur_solution_equals_the_joint_least_squares() {
