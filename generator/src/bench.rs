@@ -5,7 +5,8 @@
 //! The diagnosis is timed on campaigns of 2 000, 10 000 and 100 000 points
 //! ([`diagnosis_campaign`]: the built-in machine with the feed-dependent
 //! error of its simulator, 36 runs; the largest one a dynamic laser capture
-//! at a 0.7 mm step).
+//! at a 0.7 mm step), and on 200 000 rows in 18 181 runs of 11 points
+//! ([`diagnose_many_runs`], with the peak memory).
 
 use crate::backend::templates::Templates;
 use crate::backend::{self, RenderContext};
@@ -70,7 +71,86 @@ pub fn run_builtin() -> Result<Figures> {
     )?;
     figures.push(read_rtx(1_000_000)?);
     figures.push(read_csv(1_000_000)?);
+    figures.push(diagnose_many_runs(
+        input::builtin::MEASUREMENTS_CSV.as_bytes(),
+        &Machine::builtin(),
+        200_000,
+    )?);
     Ok(Figures(figures))
+}
+
+/// A campaign of about `rows` rows in runs of 11 points (a long campaign
+/// or a dynamic capture cut into many short runs): EXX1 over its 11
+/// targets 200 mm apart, runs alternating in direction with a reversal of
+/// 1.5 µm, feeds 1000 … 6000 mm/min in turn, 0.3 µm of noise, a run every
+/// 10 s. `rows / 11` runs.
+pub fn many_runs_campaign(rows: usize, seed: u64) -> String {
+    let mut rng = crate::analysis::predict::Rng::new(seed);
+    let mut s = String::with_capacity(rows * 48 + 100);
+    s.push_str("run,component,axis,direction,feed_mm_min,time_s,temp_c,x_mm,y_mm,z_mm,value\n");
+    for run in 0..rows / 11 {
+        let reverse = run % 2 == 1;
+        let feed = [1000, 2000, 4000, 6000][run % 4];
+        for i in 0..11 {
+            let x = 200 * i;
+            let v = -0.0475 * x as f64 + if reverse { 1.5 } else { 0.0 } + 0.3 * rng.normal();
+            s.push_str(&format!(
+                "b{run},EXX1,x,{},{feed},{},,{x},0,0,{v:.3}\n",
+                if reverse { "-" } else { "+" },
+                run * 10
+            ));
+        }
+    }
+    s
+}
+
+/// The peak resident memory of this process since the last reset, MB
+/// (Linux: `VmHWM`, reset by writing 5 to `/proc/self/clear_refs`);
+/// `None` elsewhere.
+fn peak_rss_mb(reset: bool) -> Option<f64> {
+    if reset {
+        std::fs::write("/proc/self/clear_refs", "5").ok()?;
+    }
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let kb: f64 = status
+        .lines()
+        .find_map(|l| l.strip_prefix("VmHWM:"))?
+        .trim()
+        .trim_end_matches("kB")
+        .trim()
+        .parse()
+        .ok()?;
+    Some(kb / 1024.0)
+}
+
+/// Time the diagnosis of a [`many_runs_campaign`] of `rows` rows against
+/// the calibration `measured`, with its peak resident memory (the
+/// campaign's rows already read, the diagnosis alone): the diagnosis is
+/// linear in the rows whatever their split into runs.
+pub fn diagnose_many_runs(measured: &[u8], machine: &Machine, rows: usize) -> Result<Figure> {
+    let cal = Measurements::from_bytes(measured, Path::new("<bench calibration>"))?;
+    let real = Measurements::from_bytes(
+        many_runs_campaign(rows, 11).as_bytes(),
+        Path::new("<bench campaign>"),
+    )?;
+    let before = peak_rss_mb(true);
+    let t = Instant::now();
+    let d = crate::diagnose::diagnose(&cal, &real, machine);
+    let ns_per_op = t.elapsed().as_nanos() as f64;
+    let peak = peak_rss_mb(false);
+    d?;
+    let memory = match (before, peak) {
+        (Some(b), Some(p)) => format!(", peak memory {p:.0} MB ({b:.0} MB before)"),
+        _ => String::new(),
+    };
+    Ok(Figure {
+        name: format!(
+            "diagnose {} rows in {} runs of 11{memory}",
+            real.points.len(),
+            rows / 11
+        ),
+        ns_per_op,
+    })
 }
 
 /// A measurement CSV of `rows` rows: passes of EXX1 over 11 targets

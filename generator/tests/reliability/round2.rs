@@ -640,3 +640,36 @@ fn b5_diagnose_names_the_components_the_calibration_lacks() {
         &["both.csv:3: `component`: EZZ at x = 0, y = 0, z = 0 mm depends on EZZ"],
     );
 }
+
+// ---------------------------------------------------------------- A2
+
+/// 55 000 rows as 5 000 runs of 11 points: the offset-per-run description
+/// and the datum-change search were runs × runs (per fold) and runs ×
+/// points: 2 000 runs took 37 s and 457 MB in this build, 18 182 runs 24 GB.
+/// Now within 1.5 GB of address space and a time linear in the rows.
+#[test]
+fn a2_diagnose_stays_linear_with_many_short_runs() {
+    let d = scratch("a2");
+    let csv = write(
+        &d,
+        "runs.csv",
+        &gantrycomp::bench::many_runs_campaign(55_000, 3),
+    );
+    let cal = format!("{DATA}/measurements.csv");
+    let start = std::time::Instant::now();
+    let o = Command::new("bash")
+        .arg("-c")
+        .arg(format!(
+            "ulimit -v 1500000; exec {BIN} diagnose --calibration {cal} --measured {csv} --format json"
+        ))
+        .current_dir(&d)
+        .output()
+        .unwrap();
+    let s = start.elapsed().as_secs_f64();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(s < 30.0, "5000 runs took {s} s");
+    // The report still finds the 1.5 µm reversal of the campaign.
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["gap"]["points"], 55_000);
+    assert_eq!(r["cause"][0]["effect"], "reversal", "{r}");
+}
