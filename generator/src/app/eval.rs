@@ -59,7 +59,10 @@ pub struct Evaluation {
 /// Evaluate a plan at the positions of a file.
 pub fn eval(req: &EvalRequest<'_>) -> Result<Evaluation> {
     let plan = read_plan(req.plan)?;
-    let mut runtime = RuntimePlan::from_plan(&plan)?;
+    // What the checks of `read_plan` do not cover, the runtime refuses:
+    // named with the file.
+    let mut runtime = RuntimePlan::from_plan(&plan)
+        .map_err(|e| Error::input(req.plan, None, None, e.to_string()))?;
     if !req.sequence {
         // A settled cycle: the slew limit can reach any clamped offset.
         runtime.limits.max_step_um = 2.0 * runtime.limits.max_offset_um;
@@ -172,8 +175,139 @@ fn read_plan(path: &Path) -> Result<CompensationPlan> {
             ))
         }
     }
-    serde_json::from_value(value)
-        .map_err(|e| Error::input(path, None, None, format!("not a compensation plan: {e}")))
+    let plan: CompensationPlan = serde_json::from_value(value)
+        .map_err(|e| Error::input(path, None, None, format!("not a compensation plan: {e}")))?;
+    check_plan(path, text, &plan)?;
+    Ok(plan)
+}
+
+/// What `generate` guarantees of a plan and a hand-edited one may break,
+/// checked at the field (and its line) before the runtime sees it: the
+/// runtime's own errors name neither the file nor, for a grid that
+/// differs, the table that was changed (it named the first table it
+/// compared with).
+fn check_plan(path: &Path, text: &str, plan: &CompensationPlan) -> Result<()> {
+    let line_of = |needle: &str| {
+        text.lines()
+            .position(|l| l.contains(needle))
+            .map(|i| i as u64 + 1)
+    };
+    let bad =
+        |key: &str, needle: &str, msg: String| Error::input(path, line_of(needle), Some(key), msg);
+    if !(plan.cycle_time_s.is_finite() && plan.cycle_time_s > 0.0) {
+        return Err(bad(
+            "cycle_time_s",
+            "\"cycle_time_s\"",
+            format!(
+                "{} s: the control cycle must be a positive time",
+                plan.cycle_time_s
+            ),
+        ));
+    }
+    if plan.masters.is_empty() {
+        return Err(bad(
+            "masters",
+            "\"masters\"",
+            "no master axes: every table and slave follows one".into(),
+        ));
+    }
+    for (i, m) in plan.masters.iter().enumerate() {
+        if plan.masters[..i].iter().any(|n| n.axis == m.axis) {
+            return Err(bad(
+                "masters",
+                "\"masters\"",
+                format!("master axis {} is given twice", m.axis),
+            ));
+        }
+        if !(m.stroke_mm.is_finite() && m.stroke_mm > 0.0) {
+            return Err(bad(
+                "masters",
+                "\"stroke_mm\"",
+                format!(
+                    "master {}: stroke {} mm, must be positive",
+                    m.axis, m.stroke_mm
+                ),
+            ));
+        }
+    }
+    for (i, sl) in plan.slaves.iter().enumerate() {
+        if plan.slaves[..i].iter().any(|o| o.name == sl.name) {
+            return Err(bad(
+                "slaves",
+                &format!("\"{}\"", sl.name),
+                format!(
+                    "two slaves are named `{}`: every slave drive once (its offsets would be \
+                     two columns of one name)",
+                    sl.name
+                ),
+            ));
+        }
+    }
+    // The tables of one master share one grid (the runtime indexes them
+    // once per cycle): the table that differs from most of them is the
+    // one named.
+    for m in &plan.masters {
+        let on: Vec<&crate::plan::Table> =
+            plan.tables.iter().filter(|t| t.master == m.axis).collect();
+        let grid = |t: &crate::plan::Table| {
+            (
+                t.start_mm.to_bits(),
+                t.spacing_mm.to_bits(),
+                t.values.len(),
+                t.positions_mm
+                    .as_ref()
+                    .map(|p| p.iter().map(|v| v.to_bits()).collect::<Vec<_>>()),
+            )
+        };
+        let common = on
+            .iter()
+            .map(|t| grid(t))
+            .max_by_key(|g| on.iter().filter(|t| grid(t) == *g).count());
+        let Some(common) = common else { continue };
+        let shared = on.iter().filter(|t| grid(t) == common).count();
+        if let Some(t) = on.iter().find(|t| grid(t) != common) {
+            return Err(bad(
+                "tables",
+                &format!("\"{}\"", t.name),
+                format!(
+                    "table {} has {} values from {} mm every {} mm, the other {} table{} of \
+                     master {} {} from {} mm every {} mm: the tables of one master share \
+                     one grid (was the table edited?)",
+                    t.name,
+                    t.values.len(),
+                    t.start_mm,
+                    t.spacing_mm,
+                    shared,
+                    if shared == 1 { "" } else { "s" },
+                    m.axis,
+                    if shared == 1 {
+                        format!("has {}", common.2)
+                    } else {
+                        format!("have {}", common.2)
+                    },
+                    f64::from_bits(common.0),
+                    f64::from_bits(common.1)
+                ),
+            ));
+        }
+        for t in &on {
+            let n = t.values.len();
+            let lens = [
+                ("slopes", t.slopes.len()),
+                ("curvatures", t.curvatures.len()),
+            ];
+            for (what, len) in lens {
+                if len != 0 && len != n {
+                    return Err(bad(
+                        "tables",
+                        &format!("\"{}\"", t.name),
+                        format!("table {}: {len} {what} for {n} values", t.name),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
 }
 
 impl fmt::Display for Evaluation {

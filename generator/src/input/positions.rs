@@ -1,8 +1,11 @@
 //! The positions file of `gantrycomp eval`: CSV with the master positions
 //! `x_mm,y_mm,z_mm` (mm) and optional velocities `vx,vy,vz` (mm/min, for
-//! direction-dependent tables), one control cycle per row.
+//! direction-dependent tables), one control cycle per row. Each column
+//! once; positions within ±1e6 mm and velocities within ±1e7 mm/min (the
+//! bounds of the measurement readers).
 
-use crate::core::error::{Error, Result};
+use super::{MAX_ABS_POSITION_MM, MAX_FEED_MM_MIN};
+use crate::core::error::{show, Error, Result};
 use std::path::Path;
 
 /// One row: master positions (mm) and velocities (mm/min, 0 when not given).
@@ -33,6 +36,17 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<Vec<Row>> {
         .position()
         .map(|p| lines.line_at(p.byte()))
         .unwrap_or(1);
+    // A column given twice: one of the two would be read, silently.
+    for (i, h) in headers.iter().enumerate() {
+        if headers.iter().take(i).any(|g| g == h) {
+            return Err(Error::input(
+                path,
+                Some(header_line),
+                Some(h),
+                format!("column `{h}` is given twice: give each column once"),
+            ));
+        }
+    }
     let col = |name: &str| headers.iter().position(|h| h == name);
     let mut cols = [0usize; 3];
     for (c, name) in cols.iter_mut().zip(["x_mm", "y_mm", "z_mm"]) {
@@ -47,10 +61,20 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<Vec<Row>> {
             Error::input(path, line, None, e.to_string())
         })?;
         let line = rec.position().map(|p| lines.line_at(p.byte()));
-        let num = |i: usize, name: &str| -> Result<f64> {
+        // Bounded as the measurement readers bound positions and feeds:
+        // beyond them a value is a typo or a unit mix-up, and the f32 path
+        // would see infinity where the f64 path sees a number (1e308
+        // mm/min gave status 0 on one, 65 on the other).
+        let num = |i: usize, name: &str, bound: f64| -> Result<f64> {
             let s = rec.get(i).unwrap_or("");
             match s.parse::<f64>() {
-                Ok(v) if v.is_finite() => Ok(v),
+                Ok(v) if v.is_finite() && v.abs() <= bound => Ok(v),
+                Ok(v) if v.is_finite() => Err(Error::input(
+                    path,
+                    line,
+                    Some(name),
+                    format!("{} is beyond ±{bound:e}", show(v)),
+                )),
                 _ => Err(Error::input(
                     path,
                     line,
@@ -60,15 +84,15 @@ pub fn parse(bytes: &[u8], path: &Path) -> Result<Vec<Row>> {
             }
         };
         let q = [
-            num(cols[0], "x_mm")?,
-            num(cols[1], "y_mm")?,
-            num(cols[2], "z_mm")?,
+            num(cols[0], "x_mm", MAX_ABS_POSITION_MM)?,
+            num(cols[1], "y_mm", MAX_ABS_POSITION_MM)?,
+            num(cols[2], "z_mm", MAX_ABS_POSITION_MM)?,
         ];
         let mut v = [0.0; 3];
         for ((slot, c), name) in v.iter_mut().zip(vcols).zip(["vx", "vy", "vz"]) {
             if let Some(c) = c {
                 if !rec.get(c).unwrap_or("").is_empty() {
-                    *slot = num(c, name)?;
+                    *slot = num(c, name, MAX_FEED_MM_MIN)?;
                 }
             }
         }

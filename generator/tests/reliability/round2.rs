@@ -673,3 +673,106 @@ fn a2_diagnose_stays_linear_with_many_short_runs() {
     assert_eq!(r["gap"]["points"], 55_000);
     assert_eq!(r["cause"][0]["effect"], "reversal", "{r}");
 }
+
+// ---------------------------------------------------------------- C1, C2, C3
+
+/// A plan generated into `d/o`, its JSON, and a positions file.
+fn plan_and_positions(d: &Path) -> (serde_json::Value, String) {
+    let o = run_in(d, &["generate", "--out", "o"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let plan = serde_json::from_slice(&std::fs::read(d.join("o/plan.json")).unwrap()).unwrap();
+    let pos = write(d, "pos.csv", "x_mm,y_mm,z_mm\n1000,500,15\n");
+    (plan, pos)
+}
+
+fn eval_edited(d: &Path, name: &str, plan: &serde_json::Value, pos: &str) -> Output {
+    let p = write(d, name, &serde_json::to_string_pretty(plan).unwrap());
+    run_in(d, &["eval", "--plan", &p, "--positions", pos])
+}
+
+/// A table cut short by hand: the error names the file and that table
+/// (it named EXX2_INV, the first table compared with, and no file).
+#[test]
+fn c1_eval_names_the_file_and_the_edited_table() {
+    let d = scratch("c1");
+    let (mut plan, pos) = plan_and_positions(&d);
+    let t = &mut plan["tables"][0];
+    assert_eq!(t["name"], "EXX1_INV");
+    let vals = t["values"].as_array().unwrap()[..50].to_vec();
+    t["values"] = serde_json::Value::Array(vals);
+    let o = eval_edited(&d, "short.json", &plan, &pos);
+    failed_with(
+        &o,
+        1,
+        &["short.json:", "`tables`", "table EXX1_INV has 50 values"],
+    );
+}
+
+/// A negative cycle time, no masters, two slaves of one name: each an
+/// error at its field.
+#[test]
+fn c2_eval_refuses_nonsense_plan_fields() {
+    let d = scratch("c2");
+    let (plan, pos) = plan_and_positions(&d);
+    let mut p = plan.clone();
+    p["cycle_time_s"] = serde_json::json!(-1.0);
+    let o = eval_edited(&d, "cycle.json", &p, &pos);
+    failed_with(&o, 1, &["cycle.json:", "`cycle_time_s`", "positive"]);
+    let mut p = plan.clone();
+    p["masters"] = serde_json::json!([]);
+    let o = eval_edited(&d, "masters.json", &p, &pos);
+    failed_with(&o, 1, &["masters.json:", "`masters`", "no master axes"]);
+    let mut p = plan.clone();
+    p["slaves"][1]["name"] = p["slaves"][0]["name"].clone();
+    let o = eval_edited(&d, "slaves.json", &p, &pos);
+    failed_with(
+        &o,
+        1,
+        &["slaves.json:", "`slaves`", "two slaves are named `X1`"],
+    );
+    // The plan as generated evaluates.
+    let o = eval_edited(&d, "plan.json", &plan, &pos);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+/// A column given twice is an error at the header; a velocity beyond the
+/// readers' bound an error at its cell (it gave status 0 on f64, 65 on
+/// f32); at the bound both paths agree.
+#[test]
+fn c3_eval_positions_columns_once_and_bounded() {
+    let d = scratch("c3");
+    let (_, _) = plan_and_positions(&d);
+    let plan = d.join("o/plan.json").display().to_string();
+    let dup = write(&d, "dup.csv", "x_mm,y_mm,z_mm,x_mm\n1000,500,15,0\n");
+    let o = run_in(&d, &["eval", "--plan", &plan, "--positions", &dup]);
+    failed_with(&o, 1, &["dup.csv:1: `x_mm`", "given twice"]);
+    let big = write(&d, "big.csv", "x_mm,y_mm,z_mm,vx\n1000,500,15,1e308\n");
+    let o = run_in(&d, &["eval", "--plan", &plan, "--positions", &big]);
+    failed_with(&o, 1, &["big.csv:2: `vx`", "beyond"]);
+    let edge = write(
+        &d,
+        "edge.csv",
+        "x_mm,y_mm,z_mm,vx\n1000,500,15,1e7\n1000,500,15,-1e7\n",
+    );
+    let status = |path: &str| {
+        let o = run_in(
+            &d,
+            &[
+                "eval",
+                "--plan",
+                &plan,
+                "--positions",
+                &edge,
+                "--path",
+                path,
+            ],
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8_lossy(&o.stdout)
+            .lines()
+            .skip(1)
+            .map(|l| l.rsplit(',').next().unwrap().to_string())
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(status("f64"), status("f32"));
+}
