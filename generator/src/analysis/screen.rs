@@ -87,7 +87,7 @@ pub fn outlier(xs: &[f64], ys: &[f64], max_order: usize) -> Option<Outlier> {
             (a.min(x), b.max(x))
         });
     let h = (hi - lo) / (n - 1) as f64;
-    if !(h > 0.0) || ys.iter().any(|y| !y.is_finite()) {
+    if h.is_nan() || h <= 0.0 || ys.iter().any(|y| !y.is_finite()) {
         return None;
     }
     let xbar = xs.iter().sum::<f64>() / n as f64;
@@ -96,7 +96,7 @@ pub fn outlier(xs: &[f64], ys: &[f64], max_order: usize) -> Option<Outlier> {
     let mut fitted = vec![0.0; n];
     let mut leverage = vec![0.0; n];
     for (pj, &norm) in basis.values.iter().zip(&basis.norms) {
-        if !(norm > 0.0) {
+        if norm.is_nan() || norm <= 0.0 {
             return None;
         }
         let beta = pj.iter().zip(ys).map(|(p, y)| p * y).sum::<f64>() / norm;
@@ -113,7 +113,7 @@ pub fn outlier(xs: &[f64], ys: &[f64], max_order: usize) -> Option<Outlier> {
         let free = 1.0 - leverage[i];
         // A position the polynomial must pass through says nothing about
         // itself.
-        if !(free > 1e-9) {
+        if free.is_nan() || free <= 1e-9 {
             continue;
         }
         let d = e[i] / free;

@@ -549,7 +549,10 @@ fn check_cam_positions(p: &[f64], stroke_mm: f64) -> std::result::Result<(), Str
     // Steps of exactly the finest spacing, computed as i·step, may round
     // below it in the last bit.
     let least = min_step * (1.0 - 1e-9);
-    if let Some(i) = p.windows(2).position(|w| !(w[1] - w[0] >= least)) {
+    if let Some(i) = p.windows(2).position(|w| {
+        let step = w[1] - w[0];
+        step.is_nan() || step < least
+    }) {
         let (a, b) = (p[i], p[i + 1]);
         return Err(if b <= a {
             format!(

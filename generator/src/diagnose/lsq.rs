@@ -302,7 +302,7 @@ impl Problem {
                 end += 1;
             }
             start = end;
-            if !(ww > 0.0) {
+            if ww.is_nan() || ww <= 0.0 {
                 continue;
             }
             groups += 1;
