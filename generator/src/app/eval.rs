@@ -67,7 +67,8 @@ pub fn eval(req: &EvalRequest<'_>) -> Result<Evaluation> {
         // A settled cycle: the slew limit can reach any clamped offset.
         runtime.limits.max_step_um = 2.0 * runtime.limits.max_offset_um;
     }
-    let rows = positions::read(req.positions)?;
+    let names: Vec<String> = plan.temperatures.iter().map(|t| t.name.clone()).collect();
+    let rows = positions::read(req.positions, &names)?;
     let masters: Vec<usize> = runtime.slaves.iter().map(|s| s.master as usize).collect();
     let n = masters.len();
     let out = match req.path {
@@ -101,13 +102,16 @@ fn run<T: rt::Real>(
 ) -> Vec<EvalRow> {
     let mut engine = rt::Engine::new(view);
     let mut out = Vec::with_capacity(rows.len());
-    for (q, v) in rows {
+    for r in rows {
         if !sequence {
             engine = rt::Engine::new(view);
         }
-        let o = engine.cycle(q.map(&to), v.map(&to));
+        let x = rt::Inputs::new(r.q_mm.map(&to), r.v_mm_min.map(&to))
+            .with_temperatures(r.temp_c.map(&to))
+            .with_time_on(to(r.t_on_s));
+        let o = engine.cycle_with(&x);
         out.push(EvalRow {
-            q_mm: *q,
+            q_mm: r.q_mm,
             offsets_um: o.offsets_um[..slaves].iter().map(|x| x.to_f64()).collect(),
             status: o.status.0,
         });
@@ -159,15 +163,17 @@ fn read_plan(path: &Path) -> Result<CompensationPlan> {
         .get("format_version")
         .and_then(serde_json::Value::as_u64)
     {
-        Some(v) if v == u64::from(PLAN_FORMAT_VERSION) => {}
+        // Format 1 (position terms only) reads as format 2 without its
+        // optional parts.
+        Some(v) if v == 1 || v == u64::from(PLAN_FORMAT_VERSION) => {}
         v => {
             return Err(Error::input(
                 path,
                 line_of("format_version"),
                 Some("format_version"),
                 format!(
-                    "{}: this gantrycomp reads plan format_version {PLAN_FORMAT_VERSION} \
-                     (regenerate the plan with it)",
+                    "{}: this gantrycomp reads plan format_version 1 and \
+                     {PLAN_FORMAT_VERSION} (regenerate the plan with it)",
                     v.map_or("missing or not a whole number".to_string(), |v| format!(
                         "format_version {v}"
                     ))
@@ -177,6 +183,27 @@ fn read_plan(path: &Path) -> Result<CompensationPlan> {
     }
     let plan: CompensationPlan = serde_json::from_value(value)
         .map_err(|e| Error::input(path, None, None, format!("not a compensation plan: {e}")))?;
+    // Format 1 has position terms only: a format-2 part in it is an edit
+    // that the version does not admit.
+    let format_2 = !plan.temperatures.is_empty()
+        || !plan.periodic_tables.is_empty()
+        || !plan.tables_2d.is_empty()
+        || !plan.time_tables.is_empty()
+        || plan
+            .slaves
+            .iter()
+            .flat_map(|s| &s.terms)
+            .any(|t| t.input.is_some() || t.effect.is_some());
+    if plan.format_version == 1 && format_2 {
+        return Err(Error::input(
+            path,
+            line_of("format_version"),
+            Some("format_version"),
+            "format_version 1 has no temperatures, periodic, 2-D or time tables or term \
+             inputs, but the plan has some (write format_version 2)"
+                .to_string(),
+        ));
+    }
     check_plan(path, text, &plan)?;
     Ok(plan)
 }

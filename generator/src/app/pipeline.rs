@@ -153,6 +153,7 @@ impl Inputs {
         effects: Option<EffectsFile>,
         outliers: OutlierPolicy,
     ) -> Result<Planned> {
+        super::effects::correct_rows(&mut self.measurements, effects.as_ref());
         // Before the fit: the model is fitted to the screened data.
         let dropped = screen::screen(&mut self.measurements, self.machine.fit.max_order, outliers)?;
         for d in &dropped {

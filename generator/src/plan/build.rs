@@ -237,6 +237,7 @@ impl Builder<'_> {
                     slopes: r.slopes,
                     curvatures: r.curvatures,
                 });
+                f.effect_shift_um = shift;
                 f
             }
             None => build_table(c, kind, &m.curve, axis, machine)?,
@@ -519,6 +520,7 @@ mod tests {
             interp_bound: 0.0,
             reverse: None,
             measured_mm: None,
+            effect_shift_um: None,
         };
         assert_eq!(t.interpolate(-5.0), 1.0);
         assert_eq!(t.interpolate(25.0), -2.0);

@@ -49,8 +49,9 @@ use crate::core::components::{Axis, Component};
 use crate::core::machine::CamInterpolation;
 use serde::{Deserialize, Serialize};
 
-/// Version of the `plan.json` layout.
-pub const PLAN_FORMAT_VERSION: u32 = 1;
+/// Version of the `plan.json` layout: 2 adds the optional format-2 parts
+/// (a format-1 plan reads as one without them).
+pub const PLAN_FORMAT_VERSION: u32 = 2;
 
 /// Most temperature inputs a plan may have (one per drive).
 pub const MAX_TEMPERATURES: usize = 4;
@@ -110,6 +111,12 @@ pub struct Table {
     /// as TwinCAT and Siemens hold a table's end values.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub measured_mm: Option<[f64; 2]>,
+    /// What the effects file's reversal and servo lag add to the fitted
+    /// curve before this inverse table was built, µm `[+, −]` (format 2;
+    /// absent without such effects): a backend that rebuilds the table
+    /// from the model's curves adds it too.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub effect_shift_um: Option<[f64; 2]>,
 }
 
 /// The reverse-direction arrays of a [`Table`] (same lengths as the forward ones).

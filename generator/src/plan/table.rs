@@ -106,5 +106,6 @@ pub(super) fn build_table(
         interp_bound,
         reverse: None,
         measured_mm: (!covers).then_some([lo, hi]),
+        effect_shift_um: None,
     })
 }

@@ -78,6 +78,10 @@ pub struct SlaveParts {
     pub groups: BTreeMap<Axis, Group>,
     /// The 2-D terms.
     pub products: Vec<Product>,
+    /// The terms of the effects file that read more than the drive's
+    /// position (velocity, temperature, time since power-on, a 2-D table, a
+    /// periodic table): no controller's position-indexed table holds them.
+    pub effect_terms: Vec<Term>,
 }
 
 impl SlaveParts {
@@ -152,11 +156,22 @@ fn table_curves(
         .get(&t.component)
         .ok_or_else(|| missing(format!("no model of {}", t.component)))?;
     if t.reverse.is_some() {
-        let d = m
-            .directions
-            .as_ref()
-            .ok_or_else(|| missing(format!("no direction curves of {}", t.component)))?;
-        Ok(([d.forward.clone(), d.reverse.clone()], true))
+        // Curves per direction from the model where it has them (else the
+        // one curve twice, which only the effects' shift separates), plus
+        // the shift the effects added before the table was built.
+        let mut curves = match (&m.directions, t.effect_shift_um) {
+            (Some(d), _) => [d.forward.clone(), d.reverse.clone()],
+            (None, Some(_)) => [m.curve.clone(), m.curve.clone()],
+            (None, None) => return Err(missing(format!("no direction curves of {}", t.component))),
+        };
+        if let Some(shift) = t.effect_shift_um {
+            for (c, s) in curves.iter_mut().zip(shift) {
+                if let Some(c0) = c.coeffs.first_mut() {
+                    *c0 += s;
+                }
+            }
+        }
+        Ok((curves, true))
     } else {
         Ok(([m.curve.clone(), m.curve.clone()], false))
     }
@@ -177,8 +192,18 @@ pub fn split(
             own: None,
             groups: BTreeMap::new(),
             products: Vec::new(),
+            effect_terms: Vec::new(),
         };
         for t in &s.terms {
+            let beyond_position = t.input.is_some()
+                || matches!(
+                    t.source,
+                    Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. }
+                );
+            if beyond_position {
+                parts.effect_terms.push(t.clone());
+                continue;
+            }
             match &t.source {
                 Source::Table { table } => {
                     split_table_term(&mut parts, plan, model, machine, t, *table, own_c)?;
@@ -186,13 +211,7 @@ pub fn split(
                 Source::Constant { value } => {
                     split_constant_term(&mut parts, machine, s.master, t, *value, own_c);
                 }
-                Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {
-                    return Err(crate::core::error::LoweringError::Unsupported {
-                        target: "controller exports",
-                        what: "periodic, 2-D and time tables",
-                    }
-                    .into())
-                }
+                Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {}
             }
         }
         out.push(parts);
