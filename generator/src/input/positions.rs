@@ -5,9 +5,12 @@
 //! of the plan, `temp_<name>_c` for the input `<name>`, e.g. `temp_x1_c`,
 //! which takes precedence) and the time since power-on `t_on_s` (s), one
 //! control cycle per row. An absent or empty temperature or time is no
-//! reading (the runtime holds the last valid one and says so).
+//! reading (the runtime holds the last valid one and says so). Each column
+//! once; positions within ±1e6 mm and velocities within ±1e7 mm/min (the
+//! bounds of the measurement readers).
 
-use crate::core::error::{Error, Result};
+use super::{MAX_ABS_POSITION_MM, MAX_FEED_MM_MIN};
+use crate::core::error::{show, Error, Result};
 use std::path::Path;
 
 /// Most temperature inputs a row can carry (the plan's limit).
@@ -53,6 +56,17 @@ pub fn parse(bytes: &[u8], path: &Path, temperatures: &[String]) -> Result<Vec<R
         .position()
         .map(|p| lines.line_at(p.byte()))
         .unwrap_or(1);
+    // A column given twice: one of the two would be read, silently.
+    for (i, h) in headers.iter().enumerate() {
+        if headers.iter().take(i).any(|g| g == h) {
+            return Err(Error::input(
+                path,
+                Some(header_line),
+                Some(h),
+                format!("column `{h}` is given twice: give each column once"),
+            ));
+        }
+    }
     let col = |name: &str| headers.iter().position(|h| h == name);
     let mut cols = [0usize; 3];
     for (c, name) in cols.iter_mut().zip(["x_mm", "y_mm", "z_mm"]) {
@@ -65,7 +79,10 @@ pub fn parse(bytes: &[u8], path: &Path, temperatures: &[String]) -> Result<Vec<R
         .iter()
         .map(|n| format!("temp_{}_c", n.to_ascii_lowercase()))
         .collect();
-    for h in headers.iter().filter(|h| h.starts_with("temp_") && *h != "temp_c") {
+    for h in headers
+        .iter()
+        .filter(|h| h.starts_with("temp_") && *h != "temp_c")
+    {
         if !tnames.iter().any(|n| n == h) {
             return Err(Error::input(
                 path,
@@ -97,6 +114,28 @@ pub fn parse(bytes: &[u8], path: &Path, temperatures: &[String]) -> Result<Vec<R
             Error::input(path, line, None, e.to_string())
         })?;
         let line = rec.position().map(|p| lines.line_at(p.byte()));
+        // Positions and velocities are bounded as the measurement readers
+        // bound them: beyond that a value is a typo or a unit mix-up, and
+        // the f32 path would see infinity where the f64 path sees a number
+        // (1e308 mm/min gave status 0 on one, 65 on the other).
+        let bounded = |i: usize, name: &str, bound: f64| -> Result<f64> {
+            let s = rec.get(i).unwrap_or("");
+            match s.parse::<f64>() {
+                Ok(v) if v.is_finite() && v.abs() <= bound => Ok(v),
+                Ok(v) if v.is_finite() => Err(Error::input(
+                    path,
+                    line,
+                    Some(name),
+                    format!("{} is beyond ±{bound:e}", show(v)),
+                )),
+                _ => Err(Error::input(
+                    path,
+                    line,
+                    Some(name),
+                    format!("`{s}` is not a finite number"),
+                )),
+            }
+        };
         let num = |i: usize, name: &str| -> Result<f64> {
             let s = rec.get(i).unwrap_or("");
             match s.parse::<f64>() {
@@ -110,15 +149,15 @@ pub fn parse(bytes: &[u8], path: &Path, temperatures: &[String]) -> Result<Vec<R
             }
         };
         let q = [
-            num(cols[0], "x_mm")?,
-            num(cols[1], "y_mm")?,
-            num(cols[2], "z_mm")?,
+            bounded(cols[0], "x_mm", MAX_ABS_POSITION_MM)?,
+            bounded(cols[1], "y_mm", MAX_ABS_POSITION_MM)?,
+            bounded(cols[2], "z_mm", MAX_ABS_POSITION_MM)?,
         ];
         let mut v = [0.0; 3];
         for ((slot, c), name) in v.iter_mut().zip(vcols).zip(["vx", "vy", "vz"]) {
             if let Some(c) = c {
                 if !rec.get(c).unwrap_or("").is_empty() {
-                    *slot = num(c, name)?;
+                    *slot = bounded(c, name, MAX_FEED_MM_MIN)?;
                 }
             }
         }
@@ -174,7 +213,9 @@ mod tests {
                 ([4.0, 5.0, 6.0], [0.0; 3])
             ]
         );
-        assert!(rows.iter().all(|r| r.t_on_s.is_nan() && r.temp_c[0].is_nan()));
+        assert!(rows
+            .iter()
+            .all(|r| r.t_on_s.is_nan() && r.temp_c[0].is_nan()));
     }
 
     #[test]
@@ -190,13 +231,24 @@ mod tests {
         assert_eq!(rows[0].t_on_s, 600.0);
         assert!(rows[1].temp_c[0].is_nan() && rows[1].temp_c[1] == 25.0);
         assert!(rows[1].t_on_s.is_nan());
-        let e = parse(b"x_mm,y_mm,z_mm,temp_y_c\n1,2,3,20\n", Path::new("p.csv"), &names)
-            .unwrap_err()
-            .to_string();
-        assert!(e.starts_with("p.csv:1: `temp_y_c`: the plan has no temperature input"), "{e}");
-        let e = parse(b"x_mm,y_mm,z_mm,t_on_s\n1,2,3,-1\n", Path::new("p.csv"), &names)
-            .unwrap_err()
-            .to_string();
+        let e = parse(
+            b"x_mm,y_mm,z_mm,temp_y_c\n1,2,3,20\n",
+            Path::new("p.csv"),
+            &names,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("p.csv:1: `temp_y_c`: the plan has no temperature input"),
+            "{e}"
+        );
+        let e = parse(
+            b"x_mm,y_mm,z_mm,t_on_s\n1,2,3,-1\n",
+            Path::new("p.csv"),
+            &names,
+        )
+        .unwrap_err()
+        .to_string();
         assert!(e.starts_with("p.csv:2: `t_on_s`:"), "{e}");
     }
 
