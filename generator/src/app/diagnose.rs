@@ -89,44 +89,95 @@ pub fn effects_file(
     file.comments
         .push(format!("written by gantrycomp diagnose from {fitted_on}"));
     let top = report.cause.first();
-    let accepted = match (top.and_then(|c| c.kind), &report.after) {
-        (Some(k), Some(after)) => Some((k, after)),
-        _ => None,
-    };
-    let Some((kind, after)) = accepted else {
+    // The accepted set, each effect with its compensation from the joint
+    // fit; without a set (a single effect, or an older verdict), the top
+    // cause when its held-out shrink makes it the verdict.
+    let mut accepted: Vec<(&[Compensation], Provenance)> = Vec::new();
+    if let Some(set) = report.set.as_ref().filter(|s| !s.effects.is_empty()) {
         file.comments.push(format!(
-            "no effect accepted: the verdict is `{}`",
-            top.map_or("none", |c| c.effect.as_str())
+            "the set's joint held-out shrink {:.1} %; left {:.3} µm RMS",
+            set.held_out_shrink_pct, set.left_rms_um
         ));
-        return file;
-    };
-    let entries = compensation
-        .iter()
-        .find(|(k, _)| *k == kind)
-        .map_or(&[][..], |(_, v)| v.as_slice());
-    let largest = entries.iter().map(size).fold(0.0, f64::max);
-    for e in entries {
-        if size(e) < MIN_DRIVE_SHARE * largest {
+        for i in &set.indistinct {
             file.comments.push(format!(
-                "left out (below {:.0} % of the largest entry of {}): {}",
-                100.0 * MIN_DRIVE_SHARE,
-                e.name(),
-                e.summary()
+                "{} kept, {} explains the same gap: {}",
+                i.kept, i.alternative, i.separate_by
             ));
-            continue;
         }
-        file.entries.push(Entry {
-            effect: e.clone(),
-            provenance: Provenance {
+        for e in &set.effects {
+            let se = standard_errors(&e.parameters);
+            if !se.is_empty() {
+                file.comments
+                    .push(format!("{} standard errors: {se}", e.effect));
+            }
+            accepted.push((
+                e.compensation.as_slice(),
+                Provenance {
+                    share_pct: Some(e.share_pct()),
+                    held_out_shrink_pct: Some(e.held_out_gain_pct),
+                    fitted_on: Some(fitted_on.to_string()),
+                    ..Provenance::default()
+                },
+            ));
+        }
+    } else if let (Some(kind), Some(after)) = (top.and_then(|c| c.kind), &report.after) {
+        let entries = compensation
+            .iter()
+            .find(|(k, _)| *k == kind)
+            .map_or(&[][..], |(_, v)| v.as_slice());
+        accepted.push((
+            entries,
+            Provenance {
                 share_pct: top.map(|c| 100.0 * c.score),
                 held_out_shrink_pct: Some(after.shrink_pct),
                 fitted_on: Some(fitted_on.to_string()),
                 ..Provenance::default()
             },
-            line: None,
-        });
+        ));
+    }
+    if accepted.is_empty() {
+        file.comments.push(format!(
+            "no effect accepted: the verdict is `{}`",
+            top.map_or("none", |c| c.effect.as_str())
+        ));
+        return file;
+    }
+    for (entries, provenance) in accepted {
+        let largest = entries.iter().map(size).fold(0.0, f64::max);
+        for e in entries {
+            if size(e) < MIN_DRIVE_SHARE * largest {
+                file.comments.push(format!(
+                    "left out (below {:.0} % of the largest entry of {}): {}",
+                    100.0 * MIN_DRIVE_SHARE,
+                    e.name(),
+                    e.summary()
+                ));
+                continue;
+            }
+            file.entries.push(Entry {
+                effect: e.clone(),
+                provenance: provenance.clone(),
+                line: None,
+            });
+        }
     }
     file
+}
+
+/// The standard errors of the diagnosis's parameters in words, for the
+/// reviewer (`name of ± se unit`, comma separated).
+fn standard_errors(params: &[crate::effects::Param]) -> String {
+    params
+        .iter()
+        .filter_map(|p| {
+            let se = p.se?;
+            Some(match &p.of {
+                Some(of) => format!("{} {of} ± {se:.3} {}", p.name, p.unit),
+                None => format!("{} ± {se:.3} {}", p.name, p.unit),
+            })
+        })
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 /// The size of an entry, to compare the entries of one effect: its

@@ -64,6 +64,10 @@ pub struct SetEffect {
     /// The effect, for code (not in the JSON).
     #[serde(skip)]
     pub kind: EffectKind,
+    /// Its compensation from the joint fit, as the effects file holds it
+    /// (not in the JSON: `diagnose --effects-out` writes it).
+    #[serde(skip)]
+    pub compensation: Vec<crate::effects::file::Compensation>,
 }
 
 impl SetEffect {
@@ -580,6 +584,7 @@ pub(super) fn attribute(
             rms_um: (ss / n as f64).sqrt(),
             held_out_gain_pct: *gain,
             kind: m.design.kind,
+            compensation: def.compensation(ctx, &m.design, &coef),
         });
     }
     for e in &mut effects {

@@ -13,8 +13,9 @@ use super::{MAX_ABS_POSITION_MM, MAX_FEED_MM_MIN};
 use crate::core::error::{show, Error, Result};
 use std::path::Path;
 
-/// Most temperature inputs a row can carry (the plan's limit).
-pub const MAX_TEMPERATURES: usize = crate::plan::MAX_TEMPERATURES;
+/// Most temperature inputs a row can carry: the plan's limit (the plan
+/// layer checks that the two agree; this layer may not import it).
+pub const MAX_TEMPERATURES: usize = 4;
 
 /// One row: a control cycle's inputs.
 #[derive(Debug, Clone, Copy, PartialEq)]

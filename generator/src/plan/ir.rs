@@ -55,6 +55,8 @@ pub const PLAN_FORMAT_VERSION: u32 = 2;
 
 /// Most temperature inputs a plan may have (one per drive).
 pub const MAX_TEMPERATURES: usize = 4;
+// A positions file row holds one reading per temperature input.
+const _: () = assert!(crate::input::positions::MAX_TEMPERATURES == MAX_TEMPERATURES);
 
 /// How a table's values relate to its component.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
