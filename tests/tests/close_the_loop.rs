@@ -14,8 +14,9 @@
 //! parameter exactly right; a 20 % error in the parameter leaves
 //! `√(0.04·e² + σ²)` = 1.17σ, 63 %. Runs where the effect does not show
 //! (the truth shows each effect on a few components only) pull the shrink
-//! down towards 0, so the test asserts a positive shrink in every case and
-//! 30 % on the median of each kind.
+//! down towards 0, so the test asserts that no case gets worse and 50 % on
+//! the median of each kind (measured: 58 % reversal, 64.6 % sag, 66.2 %
+//! Abbe, 72.3 % racking, 76.5 % pitch, 80.5 % thermal, 8 cases each).
 
 // The outlier screen drops what it flags (as `--drop-outliers`), both plans
 // alike: it flags one reading of the truth's racking-06 calibration (EYZ at
@@ -209,7 +210,7 @@ fn check(kind: &str, cases: usize) {
     shrinks.sort_by(f64::total_cmp);
     let median = shrinks[shrinks.len() / 2];
     assert!(
-        shrinks.iter().all(|&s| s > -1e-9) && median >= 30.0,
+        shrinks.iter().all(|&s| s > -1e-9) && median >= 50.0,
         "{kind}: median held-out shrink {median:.1} %:\n{report}"
     );
 }
@@ -222,13 +223,12 @@ fn reversal_compensation_shrinks_the_held_out_residual() {
 }
 
 // Known defect (issue 20's note): the held-out shrink of 8 cases has a
-// median of 26.9 %, one case −431 %: the compensation applies the lag's
-// direction-signed part and what the calibration absorbed (`offset_um`)
-// with the direction tables, so also to a drive at rest, where the truth
-// has no lag; and where the diagnosis fits no `B0` column (servo_lag-02) the
-// reverse direction is off by 2·k·f_cal. Run it with `--ignored`.
+// median of 44 %, one case −98 % (servo_lag-03), one −10 %: the
+// compensation applies the lag's direction-signed part and what the
+// calibration absorbed (`offset_um`) through the direction tables, so also
+// to a drive at rest, where the truth has no lag. Run it with `--ignored`.
 #[test]
-#[ignore = "known defect: servo lag at standstill and without B0 (see the comment)"]
+#[ignore = "known defect: servo lag compensated at standstill (see the comment)"]
 fn servo_lag_compensation_shrinks_the_held_out_residual() {
     check("servo_lag", CASES);
 }
