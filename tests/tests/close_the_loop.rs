@@ -169,7 +169,7 @@ fn shrink_pct(c: &Campaign) -> (f64, String) {
     let (machine, cal, real) = read(c);
     let (seen, unseen) = (half(&real, false), half(&real, true));
     let d = analyse(&cal, &seen, &machine).unwrap_or_else(|e| panic!("{}: {e}", c.name));
-    let file = effects_file(&d.report, &d.compensation, &machine.name, "the test");
+    let file = effects_file(&d.report, &machine.name, "the test");
     let summary: Vec<String> = file.entries.iter().map(|e| e.effect.summary()).collect();
     let inputs = Inputs {
         machine,

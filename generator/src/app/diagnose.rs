@@ -8,7 +8,6 @@ use crate::core::error::{Error, Result};
 use crate::core::machine::Machine;
 use crate::diagnose::{analyse, Report};
 use crate::effects::file::{Compensation, EffectsFile, Entry, Provenance};
-use crate::effects::EffectKind;
 use crate::input::{self, ReadOptions, Source};
 use crate::input::{Measurements, Point};
 use crate::model::{first_order_tool_error_um, Errors};
@@ -63,7 +62,7 @@ pub fn diagnose(req: &DiagnoseRequest<'_>, progress: &dyn Fn(&str)) -> Result<Di
             cal.file.display(),
             real.file.display()
         );
-        let file = effects_file(&d.report, &d.compensation, &machine.name, &fitted_on);
+        let file = effects_file(&d.report, &machine.name, &fitted_on);
         write_file(path, file.to_toml().as_bytes())?;
     }
     Ok(Diagnosis(d.report))
@@ -75,23 +74,17 @@ pub fn diagnose(req: &DiagnoseRequest<'_>, progress: &dyn Fn(&str)) -> Result<Di
 /// others, which are the noise's, not a compensation.
 const MIN_DRIVE_SHARE: f64 = 0.25;
 
-/// The effects file of a diagnosis: the compensation of the accepted
-/// effect (the top cause, when its held-out shrink makes it the verdict),
-/// with its share and held-out shrink; an empty file that says why when
-/// none is accepted.
-pub fn effects_file(
-    report: &Report,
-    compensation: &[(EffectKind, Vec<Compensation>)],
-    machine: &str,
-    fitted_on: &str,
-) -> EffectsFile {
+/// The effects file of a diagnosis: the compensation of every effect of
+/// the accepted set, with its share and held-out gain; an empty file that
+/// says why when the verdict accepts none.
+pub fn effects_file(report: &Report, machine: &str, fitted_on: &str) -> EffectsFile {
     let mut file = EffectsFile::new(Some(machine.to_string()));
     file.comments
         .push(format!("written by gantrycomp diagnose from {fitted_on}"));
     let top = report.cause.first();
     // The accepted set, each effect with its compensation from the joint
-    // fit; without a set (a single effect, or an older verdict), the top
-    // cause when its held-out shrink makes it the verdict.
+    // fit: an effect the set does not keep (no held-out gain beyond its
+    // uncertainty) is no compensation, whatever `cause` ranks first.
     let mut accepted: Vec<(&[Compensation], Provenance)> = Vec::new();
     if let Some(set) = report.set.as_ref().filter(|s| !s.effects.is_empty()) {
         file.comments.push(format!(
@@ -120,20 +113,6 @@ pub fn effects_file(
                 },
             ));
         }
-    } else if let (Some(kind), Some(after)) = (top.and_then(|c| c.kind), &report.after) {
-        let entries = compensation
-            .iter()
-            .find(|(k, _)| *k == kind)
-            .map_or(&[][..], |(_, v)| v.as_slice());
-        accepted.push((
-            entries,
-            Provenance {
-                share_pct: top.map(|c| 100.0 * c.score),
-                held_out_shrink_pct: Some(after.shrink_pct),
-                fitted_on: Some(fitted_on.to_string()),
-                ..Provenance::default()
-            },
-        ));
     }
     if accepted.is_empty() {
         file.comments.push(format!(

@@ -218,9 +218,6 @@ pub struct Diagnosis {
     calibration_temp_c: Option<f64>,
     gap_um: Vec<f64>,
     top: Option<TopFit>,
-    /// The compensation of each scored effect as fitted alone (in the
-    /// order of `report.cause`'s effects), for `--effects-out`.
-    pub compensation: Vec<(EffectKind, Vec<crate::effects::file::Compensation>)>,
 }
 
 /// The top effect's design and its fitted coefficients (one per column).
@@ -423,14 +420,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let excess = (rss_base - n as f64).max(free.gain).max(1e-12);
     let (scored, designs) = score::score_effects(&ctx, &gls, &r0, excess);
 
-    let compensation = scored
-        .iter()
-        .map(|s| {
-            let coef: Vec<f64> = s.sol.theta.iter().copied().collect();
-            let d = s.design.kind.definition();
-            (s.design.kind, d.compensation(&ctx, &s.design, &coef))
-        })
-        .collect();
     let nruns = runs.len();
     let set_fit = if scored.is_empty() {
         None
@@ -514,7 +503,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
         calibration_temp_c,
         gap_um: sim.r_um,
         top,
-        compensation,
     })
 }
 

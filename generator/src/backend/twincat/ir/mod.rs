@@ -369,8 +369,9 @@ impl StIr {
         let view = rp.view()?;
         let f2 = inputs::Format2::new(plan, &opts.prefix, &text)?;
         let program = Program::new(&view);
-        // The ST blocks do not evaluate the format-2 parts yet: refuse
-        // rather than leave their terms out.
+        // `position_part` holds no input terms (the block evaluates them
+        // from `f2`): should it ever keep one, refuse rather than count it
+        // twice.
         if program.has_input_terms {
             return Err(crate::core::error::LoweringError::Unsupported {
                 target: "Structured Text",
