@@ -558,3 +558,52 @@ fn format2_plc_files_declare_the_new_inputs_everywhere() {
         }
     }
 }
+
+/// Each table of format 2 as the block evaluates it (its locals `fPer<i>`,
+/// `fSurf<i>`, `fTime<i>`) against the reference interpolation of the IR,
+/// bit for bit and zero signs included: at whole leads on both sides of the
+/// origin (a first value of −0, as a pitch of phase 0 has), between nodes,
+/// outside the 2-D grid, far away, before, inside and after the time table.
+#[test]
+fn format2_table_values_equal_the_reference_bit_for_bit() {
+    let mut plan = with_format2(&golden::case("small").plan);
+    plan.periodic_tables[0].values[0] = -0.0;
+    plan.periodic_tables[1].values[0] = -0.0;
+    let get = |p: &Program, f: &Frame, n: &str| real(p.get(f, n).unwrap());
+    let lead = plan.periodic_tables[0].lead_mm;
+    let origin = plan.periodic_tables[0].origin_mm;
+    let mut qs: Vec<f64> = (-12..12).map(|k| origin + lead * f64::from(k)).collect();
+    qs.extend((-12..12).map(|k| 3.3 * f64::from(k)));
+    qs.extend([
+        0.0, -0.0, 0.3, 17.77, 49.99, 50.0, 100.0, 123.456, -11.0, 1.0e12, -3.3e11, 1.0e17,
+    ]);
+    let mut n = 0;
+    for dialect in DIALECTS {
+        let mut p = st_program(&plan, "Small", dialect);
+        let mut f = p.instance("FB_SmallComp").unwrap();
+        for (k, &x) in qs.iter().enumerate() {
+            let y = qs[(k * 7 + 3) % qs.len()];
+            let t_on = [-5.0, 0.0, 59.9, 60.0, 333.3, 600.0, 1e6][k % 7];
+            for (name, v) in [("fQx", x), ("fQy", y), ("fQz", 1.0), ("fTimeOn_s", t_on)] {
+                p.set(&mut f, name, Val::Real(v)).unwrap();
+            }
+            p.call("FB_SmallComp", &mut f).unwrap();
+            let want = [
+                ("fPer0", plan.periodic_tables[0].interpolate(x)),
+                ("fPer1", plan.periodic_tables[1].interpolate(y)),
+                ("fSurf0", plan.tables_2d[0].interpolate(x, y)),
+                ("fTime0", plan.time_tables[0].interpolate(t_on)),
+            ];
+            for (name, w) in want {
+                let got = get(&p, &f, name);
+                assert_eq!(
+                    got.to_bits(),
+                    w.to_bits(),
+                    "{dialect:?} {name} at x {x} y {y} t {t_on}: ST {got} reference {w}"
+                );
+                n += 1;
+            }
+        }
+    }
+    assert!(n > 400, "{n} values");
+}
