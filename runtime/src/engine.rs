@@ -2,7 +2,7 @@
 //! selection and the bumpless plan swap.
 
 use crate::plan::{
-    evaluate, segment, Limits, PlanView, Seg, TemperatureDef, AXES, INPUT_VALUES, MAX_SLAVES,
+    direction, evaluate, segment, Limits, PlanView, Seg, TemperatureDef, AXES, INPUT_VALUES, MAX_SLAVES,
     MAX_TABLES, MAX_TEMPERATURES,
 };
 use crate::Real;
@@ -152,11 +152,14 @@ impl<T: Real> Offsets<T> for PlanView<'_, T> {
         out |= ext_out;
         let [vx, vy, vz] = x.v_mm_min;
         let mut xs = [T::ONE; INPUT_VALUES];
-        for (d, s) in xs
-            .iter_mut()
-            .skip(1)
-            .zip([vx, vy, vz].iter().chain(x.temp_c.iter()))
-        {
+        let h = self.def.limits.hysteresis_mm_min;
+        let dirs = [direction(vx, h), direction(vy, h), direction(vz, h)];
+        for (d, s) in xs.iter_mut().skip(1).zip(
+            [vx, vy, vz]
+                .iter()
+                .chain(x.temp_c.iter())
+                .chain(dirs.iter()),
+        ) {
             *d = *s;
         }
         let mut lo = 0u8;

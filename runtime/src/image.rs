@@ -30,7 +30,7 @@
 //!                         0 u32, value f64, a f64, b f64
 //!            terms × 48 (format 2): kind u8 (0 table, 1 constant, 2 periodic, 3 2-D,
 //!                         4 time table), axis u8, table u16, input u8 (0 none,
-//!                         1 velocity, 2 temperature), input index u8 (axis or
+//!                         1 velocity, 2 temperature, 3 direction), input index u8 (axis or
 //!                         sensor), 0 u16, value f64, a f64, b f64, reference_c f64,
 //!                         0 u64
 //!            values × 8:  f64
@@ -347,6 +347,7 @@ pub fn encode_ext(
                 sensor,
                 reference_c,
             }) => (2, sensor, reference_c),
+            Some(Input::Direction(a)) => (3, a, 0.0),
         };
         w.put(&[kind, t.axis])?;
         w.put(&table.to_le_bytes())?;
@@ -641,6 +642,7 @@ impl<T: Real, const NTAB: usize, const NTERM: usize, const NVAL: usize>
                     sensor: index,
                     reference_c: T::from_f64(reference),
                 }),
+                3 => Some(Input::Direction(index)),
                 _ => return Err(ImageError::TermKind),
             };
             any_input |= inp.is_some();

@@ -149,6 +149,25 @@ pub enum Input<T> {
         /// Temperature at which the term is 0, °C.
         reference_c: T,
     },
+    /// `x = sign(v_cmd[axis])` outside the direction hysteresis band
+    /// (`+1` above `+h`, `−1` below `−h`) and `0` inside it, `h` =
+    /// [`Limits::hysteresis_mm_min`]: the direction-signed part of a servo
+    /// lag, which a drive at rest does not have (unlike a reversal, whose
+    /// direction tables keep the last direction).
+    Direction(u8),
+}
+
+/// The value of [`Input::Direction`]: `+1` for `v_mm_min > h_mm_min`, `−1`
+/// for `v_mm_min < −h_mm_min`, else `0` (at rest, inside the hysteresis band).
+#[inline(always)]
+pub fn direction<T: Real>(v_mm_min: T, h_mm_min: T) -> T {
+    if v_mm_min > h_mm_min {
+        T::ONE
+    } else if v_mm_min < -h_mm_min {
+        -T::ONE
+    } else {
+        T::ZERO
+    }
 }
 
 /// A periodic table along one master axis (format 2): the value at `q` is
@@ -434,13 +453,16 @@ pub const INPUT_ONE: u8 = 0;
 pub const INPUT_VELOCITY: u8 = 1;
 /// `InputTerm::input` of temperature input 0 (input `k` is `4 + k`).
 pub const INPUT_TEMPERATURE: u8 = 4;
-/// Number of input values of a cycle: 1, three velocities, the temperatures.
-pub const INPUT_VALUES: usize = 4 + MAX_TEMPERATURES;
+/// `InputTerm::input` of the direction of axis 0 (axis `k` is `8 + k`).
+pub const INPUT_DIRECTION: u8 = 4 + MAX_TEMPERATURES as u8;
+/// Number of input values of a cycle: 1, three velocities, the
+/// temperatures, three directions.
+pub const INPUT_VALUES: usize = 4 + MAX_TEMPERATURES + AXES;
 
 /// A term resolved at load that is not folded and not a plain position-table
 /// term: `src[slot] · (a + b·q[axis]) · (x[input] − r)` µm, with `src` the
 /// cycle's table values (see [`SLOT_PERIODIC`]) and `x = [1, v_x, v_y, v_z,
-/// T_0 … T_3]` (mm/min, °C). Without an input `x[input] − r = 1 − 0`.
+/// T_0 … T_3, d_x, d_y, d_z]` (mm/min, °C, directions −1/0/+1). Without an input `x[input] − r = 1 − 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputTerm<T> {
     /// Slot of the value (a position table, periodic, 2-D, time table, or
@@ -453,7 +475,7 @@ pub struct InputTerm<T> {
     /// Factor of the lever axis position, 1/mm (likewise).
     pub b: T,
     /// Index into the input values ([`INPUT_ONE`], [`INPUT_VELOCITY`] + axis,
-    /// [`INPUT_TEMPERATURE`] + sensor).
+    /// [`INPUT_TEMPERATURE`] + sensor, [`INPUT_DIRECTION`] + axis).
     pub input: u8,
     /// Subtracted from the input: the temperature reference, °C (0 otherwise).
     pub r: T,
@@ -856,7 +878,7 @@ fn resolve_ext<'a, T: Real>(
     }
     for i in ext.inputs.iter().flatten() {
         let ok = match *i {
-            Input::Velocity(k) => (k as usize) < AXES,
+            Input::Velocity(k) | Input::Direction(k) => (k as usize) < AXES,
             Input::Temperature {
                 sensor,
                 reference_c,
@@ -950,6 +972,7 @@ fn resolve_terms<T: Real>(
             let (input, r0) = match input {
                 None => (INPUT_ONE, T::ZERO),
                 Some(Input::Velocity(k)) => (INPUT_VELOCITY + k, T::ZERO),
+                Some(Input::Direction(k)) => (INPUT_DIRECTION + k, T::ZERO),
                 Some(Input::Temperature {
                     sensor,
                     reference_c,

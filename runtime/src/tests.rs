@@ -2,7 +2,7 @@
 //! worked out by hand.
 
 use crate::image::{crc32, encode, image_len, ImageError, PlanBuf};
-use crate::plan::{bilinear, periodic_value, time_value};
+use crate::plan::{bilinear, direction, periodic_value, time_value};
 use crate::plan::{EQUIDISTANT, NO_AXIS, NO_REVERSE};
 use crate::*;
 extern crate std;
@@ -663,7 +663,7 @@ const EXT_TABLES: [TableDef; 1] = [TableDef {
     reverse: NO_REVERSE,
     interp: Interp::Linear,
 }];
-const EXT_TERMS: [Term<f64>; 6] = [
+const EXT_TERMS: [Term<f64>; 7] = [
     Term {
         source: Source::Table(0),
         a: 1.0,
@@ -702,8 +702,15 @@ const EXT_TERMS: [Term<f64>; 6] = [
         b: 1e-3,
         axis: 0,
     },
+    // −3 µm · d(v_x): a servo lag's direction-signed part.
+    Term {
+        source: Source::Constant(3.0),
+        a: -1.0,
+        b: 0.0,
+        axis: NO_AXIS,
+    },
 ];
-const EXT_INPUTS: [Option<Input<f64>>; 6] = [
+const EXT_INPUTS: [Option<Input<f64>>; 7] = [
     None,
     None,
     None,
@@ -713,11 +720,12 @@ const EXT_INPUTS: [Option<Input<f64>>; 6] = [
         sensor: 0,
         reference_c: 20.0,
     }),
+    Some(Input::Direction(0)),
 ];
 const EXT_SLAVES: [SlaveDef; 1] = [SlaveDef {
     master: 0,
     first_term: 0,
-    terms: 6,
+    terms: 7,
 }];
 
 fn eq_grid(start: f64, spacing: f64, len: u32) -> Grid<f64> {
@@ -815,8 +823,8 @@ fn format_2_terms_are_the_hand_worked_sum() {
         let o = e.cycle_with(&state(30.0, 15.0));
         // table 3; periodic at 30 mm: phase 15 segments = point 3 → −1;
         // 2-D 2·0.3 + 4·1.5 = 6.6; time 2 · 0.75 = 1.5; velocity 5·2 = 10;
-        // temperature 0.5 · 0.03 · 10 = 0.15.
-        assert!(close(o.offsets_um[0], 20.25), "{:?}", o);
+        // temperature 0.5 · 0.03 · 10 = 0.15; direction −3 · (+1).
+        assert!(close(o.offsets_um[0], 17.25), "{:?}", o);
         assert_eq!(o.status.0 & Status::INPUT_HELD, 0);
         assert_eq!(o.error, None);
     });
@@ -828,11 +836,11 @@ fn invalid_temperatures_and_times_hold_the_last_valid_one() {
         let mut e = Engine::new(PlanView::with_ext(def, ext).unwrap());
         // No reading yet: the initial 20 °C (term 0) and the time 0 (term 0).
         let o = e.cycle_with(&state(f64::NAN, f64::NAN));
-        assert!(close(o.offsets_um[0], 20.25 - 0.15 - 1.5), "{o:?}");
+        assert!(close(o.offsets_um[0], 17.25 - 0.15 - 1.5), "{o:?}");
         assert!(o.status.has(Status::INPUT_HELD));
         assert_eq!(o.error, None, "a held input is not a fault");
         let o = e.cycle_with(&state(30.0, 15.0));
-        assert!(close(o.offsets_um[0], 20.25));
+        assert!(close(o.offsets_um[0], 17.25));
         assert!(!o.status.has(Status::INPUT_HELD));
         for (temp, t_on) in [
             (f64::NAN, 15.0),
@@ -844,21 +852,52 @@ fn invalid_temperatures_and_times_hold_the_last_valid_one() {
             (30.0, f64::INFINITY),
         ] {
             let o = e.cycle_with(&state(temp, t_on));
-            assert!(close(o.offsets_um[0], 20.25), "{temp} {t_on}: {o:?}");
+            assert!(close(o.offsets_um[0], 17.25), "{temp} {t_on}: {o:?}");
             assert!(o.status.has(Status::INPUT_HELD), "{temp} {t_on}");
         }
         // Edges of the range are valid readings.
         let o = e.cycle_with(&state(60.0, 15.0));
-        assert!(close(o.offsets_um[0], 20.25 + 0.5 * 0.03 * 30.0));
+        assert!(close(o.offsets_um[0], 17.25 + 0.5 * 0.03 * 30.0));
         assert!(!o.status.has(Status::INPUT_HELD));
         // cycle() has no readings: the plan holds them (and says so).
         let o = e.cycle([30.0, 75.0, 0.0], [2000.0, 0.0, 0.0]);
-        assert!(close(o.offsets_um[0], 20.25 + 0.5 * 0.03 * 30.0));
+        assert!(close(o.offsets_um[0], 17.25 + 0.5 * 0.03 * 30.0));
         assert!(o.status.has(Status::INPUT_HELD));
         // A NaN velocity is a fault, as a NaN position.
         let o = e.cycle_with(&Inputs::new([30.0, 75.0, 0.0], [f64::NAN, 0.0, 0.0]));
         assert_eq!(o.error, Some(RuntimeError::NonFiniteInput));
     });
+}
+
+#[test]
+fn direction_inputs_are_zero_at_rest_and_inside_the_band() {
+    with_ext(|def, ext| {
+        let mut e = Engine::new(PlanView::with_ext(def, ext).unwrap());
+        let at = |v: f64| {
+            Inputs::new([30.0, 75.0, 0.0], [v, 0.0, 0.0])
+                .with_temperatures([30.0, f64::NAN, f64::NAN, f64::NAN])
+                .with_time_on(15.0)
+        };
+        // At rest the sum above without its velocity (10) and direction (−3)
+        // terms: 17.25 − 10 + 3.
+        let base = 10.25;
+        for (v, want) in [
+            (0.0, base),
+            (10.0, base + 0.05),
+            (-10.0, base - 0.05),
+            (10.5, base + 0.0525 - 3.0),
+            (-10.5, base - 0.0525 + 3.0),
+            (-2000.0, base - 10.0 + 3.0),
+            (0.0, base),
+        ] {
+            let o = e.cycle_with(&at(v));
+            assert!(close(o.offsets_um[0], want), "v = {v}: {o:?} vs {want}");
+        }
+    });
+    assert_eq!(direction(10.0 + 1e-9, 10.0), 1.0);
+    assert_eq!(direction(-10.0 - 1e-9, 10.0), -1.0);
+    assert_eq!(direction(-0.0, 0.0), 0.0);
+    assert_eq!(direction(1e-300, 0.0), 1.0);
 }
 
 #[test]
@@ -1070,6 +1109,15 @@ fn invalid_format_2_parts_are_rejected() {
         },
         PlanError::Input,
     );
+    let mut bad_dir = EXT_INPUTS;
+    bad_dir[6] = Some(Input::Direction(3));
+    reject(
+        PlanExt {
+            inputs: &bad_dir,
+            ..ok
+        },
+        PlanError::Input,
+    );
     let mut nan_ref = EXT_INPUTS;
     nan_ref[5] = Some(Input::Temperature {
         sensor: 0,
@@ -1112,7 +1160,7 @@ fn format_2_image_round_trips_and_rejects_every_corruption() {
                 .with_temperatures([30.0, 0.0, 0.0, 0.0])
                 .with_time_on(15.0),
         );
-        assert!((o.offsets_um[0] - 20.25).abs() < 1e-5, "{o:?}");
+        assert!((o.offsets_um[0] - 17.25).abs() < 1e-5, "{o:?}");
         let mut buf = ExtBuf::new();
         for len in 0..n {
             assert!(buf.load(&img[..len]).is_err(), "truncated to {len}");

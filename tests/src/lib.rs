@@ -426,6 +426,15 @@ mod format2 {
             ),
             (
                 1,
+                t(
+                    Source::Constant { value: 10.3 },
+                    -1.0,
+                    None,
+                    Some(Input::Direction { axis: Axis::X }),
+                ),
+            ),
+            (
+                1,
                 t(Source::Constant { value: 3.0 }, 1.0, None, temp(1, 22.5)),
             ),
             (

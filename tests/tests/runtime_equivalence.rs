@@ -251,6 +251,8 @@ fn multiplier(t: &Term, x: &PlanInputs) -> f64 {
             sensor,
             reference_c,
         }) => x.temp_c[*sensor] - reference_c,
+        // −1, 0 or +1, exact on both paths: at most 1.
+        Some(Input::Direction { .. }) => 1.0,
     };
     (t.gain * lever * input).abs()
 }
@@ -320,7 +322,8 @@ fn path_bound(
         });
         let value_lever = (source_value(plan, t, x) * t.gain * lever).abs();
         inputs += match &t.input {
-            None => 0.0,
+            // A direction is exact (−1, 0, +1): no rounding of its own.
+            None | Some(Input::Direction { .. }) => 0.0,
             Some(Input::Velocity { axis }) => bounds::input_rounding_um(
                 eps,
                 value_lever * 1e-3,
@@ -396,6 +399,7 @@ fn the_effects_plan_has_every_format_2_part() {
         .filter_map(|t| t.input.as_ref())
         .collect();
     assert!(inputs.iter().any(|i| matches!(i, Input::Velocity { .. })));
+    assert!(inputs.iter().any(|i| matches!(i, Input::Direction { .. })));
     assert!(inputs
         .iter()
         .any(|i| matches!(i, Input::Temperature { .. })));

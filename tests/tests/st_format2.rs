@@ -103,6 +103,10 @@ impl Offsets<f64> for Model<'_> {
                                 sensor,
                                 reference_c,
                             }) => inputs.temp_c[*sensor] - reference_c,
+                            Some(Input::Direction { axis }) => gantrycomp::plan::direction_input(
+                                inputs.v_mm_min[axis.index()],
+                                self.plan.limits.direction_hysteresis_mm_min,
+                            ),
                             None => 1.0,
                         };
                         t.gain * scratch[table] * lever * input

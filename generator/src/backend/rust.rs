@@ -298,6 +298,9 @@ fn program<T: rt::Real>(p: &Program<T>, fmt: &dyn Fn(T) -> String) -> RustProgra
                                     reference_c,
                                 } => parts
                                     .push(format!("(x.temp_c[{sensor}] - {})", fmt(reference_c))),
+                                InputFactor::Direction(k) => parts.push(format!(
+                                    "direction(x.v_mm_min[{k}], PLAN.limits.hysteresis_mm_min)"
+                                )),
                             }
                             parts.join(" * ")
                         })
@@ -414,6 +417,7 @@ fn path<T: rt::Real>(
             .map(|i| match i {
                 None => "None".to_string(),
                 Some(rt::Input::Velocity(k)) => format!("Some(Input::Velocity({k}))"),
+                Some(rt::Input::Direction(k)) => format!("Some(Input::Direction({k}))"),
                 Some(rt::Input::Temperature {
                     sensor,
                     reference_c,

@@ -92,6 +92,7 @@ impl RuntimePlanF32 {
                 .map(|i| {
                     i.map(|i| match i {
                         rt::Input::Velocity(k) => rt::Input::Velocity(k),
+                        rt::Input::Direction(k) => rt::Input::Direction(k),
                         rt::Input::Temperature {
                             sensor,
                             reference_c,

@@ -77,6 +77,9 @@ pub enum InputFactor<T> {
         /// The reference, °C.
         reference_c: T,
     },
+    /// The direction of a master axis's commanded velocity outside the
+    /// hysteresis band, −1 / 0 / +1.
+    Direction(usize),
 }
 
 /// `acc = acc + value(slot) · factor · input`, left to right (a [`Slot::One`]
@@ -320,6 +323,8 @@ fn slave_sum<T: rt::Real>(view: &rt::PlanView<'_, T>, index: usize) -> SlaveSum<
             let i = t.input;
             let input = if i == rt::plan::INPUT_ONE {
                 InputFactor::One
+            } else if i >= rt::plan::INPUT_DIRECTION {
+                InputFactor::Direction((i - rt::plan::INPUT_DIRECTION) as usize)
             } else if i >= rt::plan::INPUT_TEMPERATURE {
                 InputFactor::Temperature {
                     sensor: (i - rt::plan::INPUT_TEMPERATURE) as usize,

@@ -437,6 +437,7 @@ fn terms_and_slaves(
                         .map_err(|_| LoweringError::TooMany("temperatures"))?,
                     reference_c: *reference_c,
                 }),
+                Some(Input::Direction { axis }) => Some(rt::Input::Direction(axis.index() as u8)),
             };
             terms.push(rt::Term { source, a, b, axis });
             inputs.push(input);

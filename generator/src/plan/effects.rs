@@ -5,7 +5,7 @@
 //! | effect | in the plan |
 //! | --- | --- |
 //! | reversal | the drive's own tables per direction: `±B/2` added to the error before inversion |
-//! | servo lag | `k · v_cmd · 10⁻³` on the drive, and `±B0 = ±k·f_ref/1000` per direction in its own tables |
+//! | servo lag | `k · v_cmd · 10⁻³` on the drive, `−B0 · d(v_cmd)` with `B0 = k·f_ref/1000` and `d` the direction outside the hysteresis band (0 at rest), and `−offset` |
 //! | thermal (temperature) | `−α · (q − q_ref) · 10⁻³ · (T − T_ref)` on the drive |
 //! | thermal (warm-up) | `−G · (q − q_ref) · 10⁻³ · w(t_on)`, `w = 1 − e^(−t/τ)` as a time table |
 //! | pitch | `−A·sin(2π q/lead + φ)` as a periodic table of one lead |
@@ -45,17 +45,9 @@ pub(super) fn own_shifts(effects: &[Compensation]) -> BTreeMap<Component, [f64; 
                 b_um,
                 offset_um,
             } => (drive, [offset_um + 0.5 * b_um, offset_um - 0.5 * b_um]),
-            // The error's direction-signed part +sign(v)·k·f_ref/1000 and
-            // what both directions share.
-            Compensation::ServoLag {
-                drive,
-                um_per_m_min,
-                reference_feed_mm_min,
-                offset_um,
-            } => {
-                let b0 = um_per_m_min * reference_feed_mm_min / 1000.0;
-                (drive, [offset_um + b0, offset_um - b0])
-            }
+            // A servo lag's direction-signed part is not a table shift: it
+            // goes with the motion (a direction input, 0 at rest), see
+            // `add_terms`.
             _ => continue,
         };
         let s = out.entry(drive.component()).or_insert([0.0; 2]);
@@ -131,12 +123,18 @@ pub(super) fn add_terms(
         let effect_err = |message: String| PlanError::Effect { entry, message };
         let terms: Vec<(&str, Term)> = match *e {
             Compensation::Reversal { .. } | Compensation::Abbe { .. } => Vec::new(),
+            // The error −k·v/1000 + B0·sign(v) + offset, B0 = k·f_ref/1000,
+            // taken back: the lag while the drive moves, the direction part
+            // only outside the hysteresis band (a drive at rest has no
+            // following error), and what both directions share always.
             Compensation::ServoLag {
                 drive,
                 um_per_m_min,
-                ..
+                reference_feed_mm_min,
+                offset_um,
             } => {
-                let mut t = term(
+                let axis = master_of(drive);
+                let mut lag = term(
                     drive.component(),
                     Source::Constant {
                         value: um_per_m_min,
@@ -144,10 +142,24 @@ pub(super) fn add_terms(
                     1.0,
                     e,
                 );
-                t.input = Some(Input::Velocity {
-                    axis: master_of(drive),
-                });
-                vec![(slave_name(drive), t)]
+                lag.input = Some(Input::Velocity { axis });
+                let mut out = vec![(slave_name(drive), lag)];
+                let b0_um = um_per_m_min * reference_feed_mm_min / 1000.0;
+                if b0_um != 0.0 {
+                    let mut t = term(drive.component(), Source::Constant { value: b0_um }, -1.0, e);
+                    t.input = Some(Input::Direction { axis });
+                    out.push((slave_name(drive), t));
+                }
+                if offset_um != 0.0 {
+                    let t = term(
+                        drive.component(),
+                        Source::Constant { value: offset_um },
+                        -1.0,
+                        e,
+                    );
+                    out.push((slave_name(drive), t));
+                }
+                out
             }
             Compensation::ThermalTemperature {
                 drive,
@@ -433,6 +445,7 @@ pub(super) fn bound_um(plan: &CompensationPlan, t: &Term, machine: &Machine) -> 
     let input = match &t.input {
         None => 1.0,
         Some(Input::Velocity { axis }) => 1e-3 * machine.axes.get(*axis).max_feed_mm_min,
+        Some(Input::Direction { .. }) => 1.0,
         Some(Input::Temperature {
             sensor,
             reference_c,
@@ -508,7 +521,7 @@ mod tests {
     }
 
     #[test]
-    fn reversal_and_servo_lag_shift_the_own_tables_per_direction() {
+    fn reversal_shifts_the_own_tables_per_direction_and_servo_lag_does_not() {
         let s = own_shifts(&[
             Compensation::Reversal {
                 drive: Drive::Y,
@@ -522,8 +535,8 @@ mod tests {
                 offset_um: 0.0,
             },
         ]);
-        // B/2 = 1.5 plus B0 = 2·1500/1000 = 3 moving +; the negatives moving −.
-        assert_eq!(s[&Component::EYY], [4.5, -4.5]);
+        // B/2 = 1.5 per direction; the lag's B0 goes with the motion.
+        assert_eq!(s[&Component::EYY], [1.5, -1.5]);
         let s = own_shifts(&[Compensation::Reversal {
             drive: Drive::X2,
             b_um: 3.0,

@@ -260,6 +260,27 @@ pub enum Input {
         /// Temperature at which the term is 0, °C.
         reference_c: f64,
     },
+    /// The direction of a master axis's commanded velocity: `+1` above the
+    /// direction hysteresis band (`v > h`, [`PlanLimits::direction_hysteresis_mm_min`]),
+    /// `−1` below it (`v < −h`), `0` inside it: the direction-signed part of
+    /// a servo lag, which a drive at rest does not have (a reversal's
+    /// direction tables keep the last direction instead).
+    Direction {
+        /// The master axis.
+        axis: Axis,
+    },
+}
+
+/// The value of [`Input::Direction`] at the commanded velocity `v_mm_min`
+/// with the hysteresis band `h_mm_min` (the reference semantics).
+pub fn direction_input(v_mm_min: f64, h_mm_min: f64) -> f64 {
+    if v_mm_min > h_mm_min {
+        1.0
+    } else if v_mm_min < -h_mm_min {
+        -1.0
+    } else {
+        0.0
+    }
 }
 
 /// A temperature input of the machine (format 2).
@@ -625,6 +646,10 @@ impl CompensationPlan {
                 sensor,
                 reference_c,
             }) => inputs.temp_c[*sensor] - reference_c,
+            Some(Input::Direction { axis }) => direction_input(
+                inputs.v_mm_min[axis.index()],
+                self.limits.direction_hysteresis_mm_min,
+            ),
         };
         t.gain * v * lever * input
     }

@@ -423,6 +423,9 @@ fn effect_reads(plan: &crate::plan::CompensationPlan, t: &crate::plan::Term) -> 
     let mut r = Vec::new();
     match &t.input {
         Some(Input::Velocity { axis }) => r.push(format!("the commanded velocity of {axis}")),
+        Some(Input::Direction { axis }) => {
+            r.push(format!("the direction of {axis}'s command (0 at rest)"))
+        }
         Some(Input::Temperature { sensor, .. }) => r.push(format!(
             "temperature {}",
             plan.temperatures

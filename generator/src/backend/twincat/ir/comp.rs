@@ -371,6 +371,9 @@ fn format2_locals(ir: &StIr) -> Vec<Var> {
     for d in &ir.dir_sel {
         v.push(Var::new(format!("fDir{}", d.i), LREAL));
     }
+    for d in &f.directions {
+        v.push(Var::new(d.out.clone(), LREAL).note(2, "direction of the command, 0 at rest"));
+    }
     v
 }
 

@@ -111,7 +111,12 @@ impl rt::Offsets<f64> for WithTerms<'_> {
                 *r += match t.source {
                     // A position table's value as the runtime evaluated it
                     // (the block's `t<i>`), in its master's direction.
-                    Source::Table { table } => product(t, scratch[table], &inputs),
+                    Source::Table { table } => product(
+                        t,
+                        scratch[table],
+                        &inputs,
+                        self.plan.limits.direction_hysteresis_mm_min,
+                    ),
                     _ => self.plan.term_um_at(t, &inputs),
                 };
             }
@@ -122,7 +127,7 @@ impl rt::Offsets<f64> for WithTerms<'_> {
 
 /// `((gain · v) · lever) · input` of term `t` at `inputs` for the value
 /// `v`: the product of [`CompensationPlan::term_um_at`], in its order.
-pub fn product(t: &Term, v: f64, inputs: &PlanInputs) -> f64 {
+pub fn product(t: &Term, v: f64, inputs: &PlanInputs, hysteresis_mm_min: f64) -> f64 {
     let q_mm = inputs.q_mm;
     let lever = t.lever.as_ref().map_or(1.0, |l| {
         1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| q_mm[a.index()]))
@@ -134,6 +139,10 @@ pub fn product(t: &Term, v: f64, inputs: &PlanInputs) -> f64 {
             sensor,
             reference_c,
         }) => inputs.temp_c[*sensor] - reference_c,
+        Some(Input::Direction { axis }) => crate::plan::direction_input(
+            inputs.v_mm_min[axis.index()],
+            hysteresis_mm_min,
+        ),
     };
     t.gain * v * lever * input
 }
@@ -250,6 +259,8 @@ pub(super) struct Format2 {
     pub(super) surfaces: Vec<Surface>,
     pub(super) time_tables: Vec<TimeTab>,
     pub(super) temperatures: Vec<Temperature>,
+    /// The direction inputs the terms read, one per master axis.
+    pub(super) directions: Vec<Direction>,
     /// The fill functions of the tables of format 2, in the order above.
     pub(super) fills: Vec<Fill>,
     /// `GVL_<p>Param.nLastTemperature` (empty: no temperature input).
@@ -262,6 +273,25 @@ pub(super) struct Format2 {
     /// Per slave, the terms of format 2 as ST expressions (µm), in plan order.
     #[serde(skip)]
     pub(super) terms: Vec<Vec<String>>,
+}
+
+/// The direction input of one master axis: `+1` above the hysteresis band,
+/// `−1` below it, `0` inside (the reference's [`crate::plan::direction_input`]).
+#[derive(Serialize)]
+pub(super) struct Direction {
+    /// The commanded velocity it reads (`fVx` …).
+    pub(super) v: &'static str,
+    /// The local it sets (`fDirVx` …).
+    pub(super) out: String,
+    /// `GVL_<p>Param.fHysteresis_mm_min`.
+    pub(super) band: String,
+    /// The literals of the three values `+1`, `−1`, `0`.
+    pub(super) values: [String; 3],
+}
+
+/// The local of the direction input of axis `k`.
+fn direction_local(k: usize) -> String {
+    format!("fDir{}", ST_V[k].trim_start_matches('f'))
 }
 
 /// `GVL_<p>Param.nLast…` in the dialect.
@@ -410,6 +440,19 @@ impl Format2 {
         if !plan.temperatures.is_empty() {
             f.last_temperature = param(x, "nLastTemperature");
         }
+        for k in 0..3 {
+            let used = plan.slaves.iter().flat_map(|s| &s.terms).any(|t| {
+                matches!(t.input, Some(Input::Direction { axis }) if axis.index() == k)
+            });
+            if used {
+                f.directions.push(Direction {
+                    v: ST_V[k],
+                    out: direction_local(k),
+                    band: param(x, "fHysteresis_mm_min"),
+                    values: [x.lit(1.0), x.lit(-1.0), x.lit(0.0)],
+                });
+            }
+        }
         f.terms = plan
             .slaves
             .iter()
@@ -487,6 +530,9 @@ fn term(plan: &CompensationPlan, t: &Term, x: &Text, temps: &[Temperature]) -> S
         }) => {
             let held = temps.get(*sensor).map_or("fTemp0_C", |t| t.held.as_str());
             e = format!("{e} * ({held} - {})", x.operand(*reference_c))
+        }
+        Some(Input::Direction { axis }) => {
+            e = format!("{e} * {}", direction_local(axis.index()))
         }
     }
     e
