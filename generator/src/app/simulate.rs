@@ -45,6 +45,10 @@ pub struct SimulateRequest<'a> {
     pub drop_outliers: bool,
     /// Replace files at the outputs' paths that no manifest lists.
     pub force: bool,
+    /// An effects file (what `diagnose --effects-out` wrote), replacing the
+    /// machine's `[effects] file`: the paper's experiments also run with
+    /// the plan that holds its effect terms.
+    pub effects: Option<&'a Path>,
 }
 
 /// One drift campaign: its scenario, settings and result per update strategy.
@@ -75,12 +79,17 @@ pub struct Simulation {
 
 /// Simulate and write the files. `progress` hears what runs.
 pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Simulation> {
-    let planned = pipeline::load_and_plan_from(
-        req.machine,
-        req.measured,
-        &req.read,
-        outliers(req.drop_outliers),
-    )?;
+    let inputs = pipeline::load_from(req.machine, req.measured, &req.read)?;
+    let effects = super::effects::load(req.machine, &inputs.machine, req.effects)?;
+    let with_effects = match effects {
+        Some(e) => Some(inputs.clone().plan_with_effects(
+            req.read.warn,
+            Some(e),
+            outliers(req.drop_outliers),
+        )?),
+        None => None,
+    };
+    let planned = inputs.plan_with(req.read.warn, outliers(req.drop_outliers))?;
     let (machine, plan) = (&planned.machine, &planned.plan);
     let truth = Truth {
         model: &planned.model,
@@ -99,8 +108,16 @@ pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Si
         "simulating the paper's experiments at {} Hz ...",
         settings.servo_hz
     ));
-    let (rows, runs) = paper_experiments(machine, &truth, plan, &settings)
+    let (mut rows, runs) = paper_experiments(machine, &truth, plan, &settings)
         .map_err(|e| pipeline::locate_setting(req.machine, e))?;
+    if let Some(p) = &with_effects {
+        progress("the same with the effect terms of the effects file ...");
+        let (eff_rows, _) = paper_experiments(machine, &truth, &p.plan, &settings)
+            .map_err(|e| pipeline::locate_setting(req.machine, e))?;
+        for (r, e) in rows.iter_mut().zip(&eff_rows) {
+            r.with_effects(e.non_delay_um, settings.scale_resolution_um);
+        }
+    }
     let mut files = vec![results_csv(&rows)];
     files.extend(experiment_files(&runs));
     files.extend(iso_files(machine, &truth, plan, &settings)?);
@@ -138,20 +155,33 @@ fn text_file(path: String, text: String) -> OutputFile {
 
 /// `results.csv`: the end-point errors of every experiment.
 fn results_csv(rows: &[Row]) -> OutputFile {
-    let mut csv = String::from(
-        "experiment,feed_mm_min,drive,none_um,delayed_um,non_delay_um,improvement_pct\n",
-    );
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    let effects = rows.iter().any(|r| r.non_delay_effects_um.is_some());
+    let mut csv =
+        String::from("experiment,feed_mm_min,drive,none_um,delayed_um,non_delay_um,improvement_pct");
+    if effects {
+        csv.push_str(",non_delay_effects_um,improvement_effects_pct");
+    }
+    csv.push('\n');
     for r in rows {
         csv.push_str(&format!(
-            "{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{}",
             r.experiment,
             r.feed_mm_min,
             r.drive,
             r.none_um,
             r.delayed_um,
             r.non_delay_um,
-            r.improvement_pct.map_or(String::new(), |v| v.to_string())
+            opt(r.improvement_pct)
         ));
+        if effects {
+            csv.push_str(&format!(
+                ",{},{}",
+                opt(r.non_delay_effects_um),
+                opt(r.improvement_effects_pct)
+            ));
+        }
+        csv.push('\n');
     }
     text_file("results.csv".into(), csv)
 }
@@ -320,12 +350,19 @@ impl fmt::Display for Simulation {
             "end-point tool-centre errors, µm (servo {} Hz, delay {} PLC cycles)",
             self.servo_hz, self.delay_cycles
         )?;
+        let effects = self.rows.iter().any(|r| r.non_delay_effects_um.is_some());
+        let pct = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1} %"));
         writeln!(
             f,
-            "experiment feed    drive   none      delayed   non-delay  improvement"
+            "experiment feed    drive   none      delayed   non-delay  improvement{}",
+            if effects {
+                "  +effects  improvement"
+            } else {
+                ""
+            }
         )?;
         for r in &self.rows {
-            writeln!(
+            write!(
                 f,
                 "{:<10} {:>6}  {:<5} {:>9.2} {:>9.2} {:>9.2} {:>11}",
                 r.experiment,
@@ -334,9 +371,12 @@ impl fmt::Display for Simulation {
                 r.none_um,
                 r.delayed_um,
                 r.non_delay_um,
-                r.improvement_pct
-                    .map_or("-".to_string(), |v| format!("{v:.1} %"))
+                pct(r.improvement_pct)
             )?;
+            if let Some(e) = r.non_delay_effects_um {
+                write!(f, " {e:>9.2} {:>12}", pct(r.improvement_effects_pct))?;
+            }
+            writeln!(f)?;
         }
         for run in &self.campaigns {
             let c = &run.settings;

@@ -39,6 +39,11 @@ pub struct Args {
     /// lists (files gantrycomp did not write; refused without it).
     #[arg(long)]
     pub force: bool,
+    /// Effects file (what `diagnose --effects-out` wrote; replaces the
+    /// machine's `[effects] file`): the paper's experiments also run with
+    /// the plan that holds its effect terms (`non_delay_effects_um`).
+    #[arg(long)]
+    pub effects: Option<PathBuf>,
     #[command(flatten)]
     pub laser: LaserArgs,
 }
@@ -54,6 +59,7 @@ pub fn run(a: Args) -> Result<()> {
             delay_cycles: a.delay_cycles,
             drop_outliers: a.drop_outliers,
             force: a.force,
+            effects: a.effects.as_deref(),
         },
         &progress,
     )?;

@@ -26,6 +26,28 @@ pub struct Row {
     /// `(|e_delayed| − |e_non-delay|) / |e_delayed|`, %; none when the
     /// delayed error is below the scale resolution (the ratio is noise).
     pub improvement_pct: Option<f64>,
+    /// Non-delay compensation by the plan with the effect terms of an
+    /// effects file, µm (none: no effects file).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub non_delay_effects_um: Option<f64>,
+    /// [`Row::improvement_pct`] of [`Row::non_delay_effects_um`], %.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub improvement_effects_pct: Option<f64>,
+}
+
+/// `(|e_delayed| − |e_non-delay|) / |e_delayed|` in %, none when the
+/// delayed error is below the scale resolution `resolution_um`.
+pub fn improvement_pct(delayed_um: f64, non_delay_um: f64, resolution_um: f64) -> Option<f64> {
+    (delayed_um.abs() >= resolution_um)
+        .then(|| 100.0 * (delayed_um.abs() - non_delay_um.abs()) / delayed_um.abs())
+}
+
+impl Row {
+    /// Adds the non-delay error of the plan with effect terms (`nd_um`).
+    pub fn with_effects(&mut self, nd_um: f64, resolution_um: f64) {
+        self.non_delay_effects_um = Some(nd_um);
+        self.improvement_effects_pct = improvement_pct(self.delayed_um, nd_um, resolution_um);
+    }
 }
 
 /// All runs of one experiment: results per strategy.
@@ -116,8 +138,9 @@ pub fn paper_experiments(
                     none_um: n,
                     delayed_um: d,
                     non_delay_um: nd,
-                    improvement_pct: (d.abs() >= s.scale_resolution_um)
-                        .then(|| 100.0 * (d.abs() - nd.abs()) / d.abs()),
+                    improvement_pct: improvement_pct(d, nd, s.scale_resolution_um),
+                    non_delay_effects_um: None,
+                    improvement_effects_pct: None,
                 });
             }
             runs.push((mv, results));

@@ -95,18 +95,16 @@ pub fn simulate_move_with(
     check_move_duration(mv, &path.d, t_move)?;
     let total = t_move + 2.0 * s.dwell_s;
     let steps = (total / dt).ceil() as usize;
-    let mut comp = Compensation::new(strategy, s, dt);
+    let mut comp = Compensation::new(strategy, s);
     let lever = s.lead_mm / std::f64::consts::TAU * 1e-3; // m per rad
     let mut trace = Vec::new();
-    let mut q = mv.from;
     for k in 0..steps {
         let t = k as f64 * dt;
         let along = trapezoid(path.len, path.v, s.accel_mm_s2, (t - s.dwell_s).max(0.0));
-        let prev_q = q;
-        q = path.point(along);
+        let q = path.point(along);
         let state = path.state(q, t0_s + t);
         if k % plc_every == 0 {
-            comp.plc_cycle(engine, truth, &drives, &state, prev_q);
+            comp.plc_cycle(engine, truth, &drives, &state);
         }
         // Sampled before the drives step: the state the PLC saw this cycle.
         if s.trace_every > 0 && k % s.trace_every == 0 {

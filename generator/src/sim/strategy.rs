@@ -42,8 +42,6 @@ pub(super) struct Compensation<'s> {
     strategy: Strategy,
     /// Scale and delay settings.
     s: &'s SimSettings,
-    /// Servo step, s.
-    dt: f64,
     /// Offsets applied, µm.
     pub(super) offsets: [f64; 4],
     /// Delayed strategy: measured errors of past PLC cycles, µm.
@@ -54,34 +52,37 @@ pub(super) struct Compensation<'s> {
 
 impl<'s> Compensation<'s> {
     /// No offsets yet, nothing in transit, the noise seeded from `s`.
-    pub(super) fn new(strategy: Strategy, s: &'s SimSettings, dt: f64) -> Compensation<'s> {
+    pub(super) fn new(strategy: Strategy, s: &'s SimSettings) -> Compensation<'s> {
         Compensation {
             strategy,
             s,
-            dt,
             offsets: [0.0f64; 4],
             history: std::collections::VecDeque::new(),
             rng: Rng::new(s.seed),
         }
     }
 
-    /// One PLC cycle at `state` (the commanded position in it; `prev_q`:
-    /// the command of the previous servo step, mm): updates the offsets.
+    /// One PLC cycle at `state` (the commanded position and the block's
+    /// feed and direction in it): updates the offsets.
     pub(super) fn plc_cycle(
         &mut self,
         engine: &mut rt::Engine<f64, rt::PlanView<'_, f64>>,
         truth: &Truth<'_>,
         drives: &[DriveSim],
         state: &State,
-        prev_q: [f64; 3],
     ) {
         let q = state.pos_mm;
         let s = self.s;
         match self.strategy {
             Strategy::None => {}
             Strategy::NonDelay => {
-                let vq = [0, 1, 2].map(|i| (q[i] - prev_q[i]) / self.dt * 60.0);
-                let o = engine.cycle(q, vq);
+                // The programmed feed of the block, signed by its direction
+                // and held at its end point: what the non-delay scheme
+                // knows before the axis moves, and what the truth's
+                // feed-dependent error depends on (through the dwell too).
+                // An axis the block does not move gets 0 (at rest).
+                let v = [0, 1, 2].map(|i| state.dir[i] * state.feed_mm_min[i]);
+                let o = engine.cycle(q, v);
                 self.offsets = o.offsets_um;
             }
             Strategy::Delayed => {
