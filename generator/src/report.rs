@@ -7,6 +7,7 @@ use crate::analysis::iso230::{evaluate, Iso230};
 use crate::core::components::Component;
 use crate::core::error::Result;
 use crate::core::machine::Machine;
+use crate::effects::file::EffectsFile;
 use crate::core::plot::{svg, Series, Style};
 use crate::input::Measurements;
 use crate::model::{ComponentModel, ErrorModel};
@@ -26,13 +27,25 @@ fn esc(s: &str) -> String {
 /// A figure of the report: file name, caption, SVG.
 type Figure = (String, String, String);
 
-/// The report files (`index.html` and the SVGs), sorted.
+/// The loop closed on the diagnosis: the accepted effects as an effects
+/// file and the plan that holds their terms.
+#[derive(Debug, Clone, Copy)]
+pub struct Loop<'a> {
+    /// The effects file of the diagnosis's accepted set.
+    pub effects: &'a EffectsFile,
+    /// The plan with their terms.
+    pub plan: &'a CompensationPlan,
+}
+
+/// The report files (`index.html` and the SVGs), sorted; with `closing`,
+/// the section of the loop closed on the diagnosis.
 pub fn report(
     machine: &Machine,
     measurements: &Measurements,
     model: &ErrorModel,
     plan: &CompensationPlan,
     real: Option<&Measurements>,
+    closing: Option<Loop<'_>>,
 ) -> Result<Vec<(String, String)>> {
     let mut figures: Vec<Figure> = Vec::new();
     let mut html = String::new();
@@ -68,6 +81,9 @@ pub fn report(
 
     if let Some(real) = real {
         write_diagnosis(&mut html, &mut figures, machine, measurements, real)?;
+    }
+    if let Some(l) = closing {
+        write_loop(&mut html, machine, &truth, plan, l, &settings)?;
     }
     write_figures(&mut html, "Fitted components", &figures[..n_fit]);
     write_figures(&mut html, "Cam tables", &figures[n_fit..n_tables]);
@@ -454,6 +470,88 @@ fn write_experiments(
     }
     html.push_str("</table>\n");
     Ok(())
+}
+
+/// The loop section: each accepted effect with its parameters, share and
+/// held-out shrink and the terms it put into the plan, then the simulated
+/// experiments with the plan without and with those terms.
+fn write_loop(
+    html: &mut String,
+    machine: &Machine,
+    truth: &Truth<'_>,
+    plan: &CompensationPlan,
+    l: Loop<'_>,
+    settings: &SimSettings,
+) -> Result<()> {
+    html.push_str("<h2>Closing the loop</h2>\n<p>The diagnosis's accepted effects as an effects file (what <code>diagnose --effects-out</code> writes) and the plan with their terms (<code>generate --effects</code>).</p>\n<table>\n<tr><th>effect</th><th>share</th><th>held-out shrink</th><th>terms added to the plan</th></tr>\n");
+    let pct = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1} %"));
+    for e in &l.effects.entries {
+        let name = e.effect.name();
+        let drive = e.effect.drive();
+        let mut added = Vec::new();
+        for s in &l.plan.slaves {
+            let kinds: Vec<&str> = s
+                .terms
+                .iter()
+                .filter(|t| t.effect.as_deref() == Some(name))
+                .filter(|t| drive.is_none_or(|d| t.component == d.component()))
+                .map(term_kind)
+                .collect();
+            if !kinds.is_empty() {
+                added.push(format!("{}: {}", s.name, kinds.join(", ")));
+            }
+        }
+        let added = if added.is_empty() {
+            "in the drive's own tables or the tool-offset levers".to_string()
+        } else {
+            added.join(", ")
+        };
+        let _ = writeln!(
+            html,
+            "<tr><td style=\"text-align:left\">{}</td><td>{}</td><td>{}</td><td style=\"text-align:left\">{}</td></tr>",
+            esc(&e.effect.summary()),
+            pct(e.provenance.share_pct),
+            pct(e.provenance.held_out_shrink_pct),
+            esc(&added)
+        );
+    }
+    html.push_str("</table>\n");
+    let (rows, _) = paper_experiments(machine, truth, plan, settings)?;
+    let (with, _) = paper_experiments(machine, truth, l.plan, settings)?;
+    html.push_str("<p>The simulated experiments (end-point errors, µm; improvement over the delayed loop) with the plan without and with the effect terms:</p>\n<table>\n<tr><th>experiment</th><th>feed</th><th>axis</th><th>delayed</th><th>non-delay</th><th>improvement</th><th>non-delay with effects</th><th>improvement</th></tr>\n");
+    for (r, w) in rows.iter().zip(&with).filter(|(r, _)| r.drive != "skew") {
+        let mut r = r.clone();
+        r.with_effects(w.non_delay_um, settings.scale_resolution_um);
+        let _ = writeln!(
+            html,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.2}</td><td>{:.2}</td><td>{}</td><td>{:.2}</td><td>{}</td></tr>",
+            r.experiment,
+            r.feed_mm_min,
+            r.drive,
+            r.delayed_um,
+            r.non_delay_um,
+            pct(r.improvement_pct),
+            w.non_delay_um,
+            pct(r.improvement_effects_pct)
+        );
+    }
+    html.push_str("</table>\n");
+    Ok(())
+}
+
+/// What a term of an effect is, in a word or two.
+fn term_kind(t: &crate::plan::Term) -> &'static str {
+    use crate::plan::{Input, Source};
+    match (&t.input, &t.source) {
+        (Some(Input::Velocity { .. }), _) => "velocity term",
+        (Some(Input::Direction { .. }), _) => "direction term",
+        (Some(Input::Temperature { .. }), _) => "temperature term",
+        (None, Source::Periodic { .. }) => "periodic table",
+        (None, Source::Table2d { .. }) => "2-D table",
+        (None, Source::TimeTable { .. }) => "time table",
+        (None, Source::Table { .. }) => "table term",
+        (None, Source::Constant { .. }) => "constant",
+    }
 }
 
 /// The sim-to-real gap section: the diagnosis of `real` against the

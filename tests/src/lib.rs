@@ -240,6 +240,11 @@ pub fn effects_plan() -> &'static CompensationPlan {
     static P: OnceLock<CompensationPlan> = OnceLock::new();
     P.get_or_init(|| {
         let effects = [
+            Compensation::Reversal {
+                drive: Drive::Y,
+                b_um: 3.0,
+                offset_um: 0.0,
+            },
             Compensation::ServoLag {
                 drive: Drive::X1,
                 um_per_m_min: 4.9,

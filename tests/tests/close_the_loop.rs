@@ -222,13 +222,15 @@ fn reversal_compensation_shrinks_the_held_out_residual() {
     check("reversal", CASES);
 }
 
-// Known defect (issue 20's note): the held-out shrink of 8 cases has a
-// median of 44 %, one case −98 % (servo_lag-03), one −10 %: the
-// compensation applies the lag's direction-signed part and what the
-// calibration absorbed (`offset_um`) through the direction tables, so also
-// to a drive at rest, where the truth has no lag. Run it with `--ignored`.
+// Known defect of the diagnosis on half the runs (issue 20's note): since
+// the direction-signed part is a direction input (0 at rest), 8 cases give
+// a median held-out shrink of 54 %, but servo_lag-03 is −98 %: on half of
+// its runs the set keeps X1 alone with B0 ≈ 0.03 µm and a shared offset of
+// 1.22 µm, where the truth has B0 = 1.55 µm and no offset (on all runs the
+// diagnosis finds B0 and k of both drives). The compensation is right for
+// the parameters it gets; run it with `--ignored` to see the figures.
 #[test]
-#[ignore = "known defect: servo lag compensated at standstill (see the comment)"]
+#[ignore = "known defect: the diagnosis's servo-lag offset on half the runs of one case (see the comment)"]
 fn servo_lag_compensation_shrinks_the_held_out_residual() {
     check("servo_lag", CASES);
 }

@@ -405,7 +405,7 @@ fn the_effects_plan_has_every_format_2_part() {
         .any(|i| matches!(i, Input::Temperature { .. })));
     assert!(
         p.direction_dependent(),
-        "servo lag's ±B0 gives reverse tables"
+        "the reversal gives reverse tables"
     );
     // The committed statics are of this plan.
     let rp = RuntimePlan::from_plan(p).unwrap();

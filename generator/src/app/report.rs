@@ -32,12 +32,10 @@ pub struct ReportRequest<'a> {
 
 /// Fit, plan, simulate and diagnose, and write `index.html` with the SVGs.
 pub fn report(req: &ReportRequest<'_>) -> Result<Written> {
-    let p = pipeline::load_and_plan_from(
-        req.machine,
-        req.measured,
-        &req.read,
-        outliers(req.drop_outliers),
-    )?;
+    let inputs = pipeline::load_from(req.machine, req.measured, &req.read)?;
+    let p = inputs
+        .clone()
+        .plan_with(req.read.warn, outliers(req.drop_outliers))?;
     // The diagnosis compares feeds and times: the real runs need them.
     let real_read = ReadOptions {
         full_rows: true,
@@ -48,12 +46,40 @@ pub fn report(req: &ReportRequest<'_>) -> Result<Written> {
         (true, true) => Some(input::builtin::velocity_dependence()?),
         (true, false) => None,
     };
+    // The loop: the diagnosis's accepted set as an effects file, and the
+    // plan that holds its terms (what `diagnose --effects-out` and
+    // `generate --effects` make of the same data).
+    let closing = match &real {
+        Some(r) => {
+            let diag = crate::diagnose::analyse(&p.measurements, r, &p.machine)
+                .map_err(|e| pipeline::locate_setting(req.machine, e))?;
+            let file = super::diagnose::effects_file(
+                &diag.report,
+                &p.machine.name,
+                &format!("measured {}", r.file.display()),
+            );
+            if file.entries.is_empty() {
+                None
+            } else {
+                let planned = inputs.plan_with_effects(
+                    req.read.warn,
+                    Some(file),
+                    outliers(req.drop_outliers),
+                )?;
+                planned.effects.clone().map(|f| (f, planned.plan))
+            }
+        }
+        None => None,
+    };
     let files: Vec<OutputFile> = crate::report::report(
         &p.machine,
         &p.measurements,
         &p.model,
         &p.plan,
         real.as_ref(),
+        closing
+            .as_ref()
+            .map(|(effects, plan)| crate::report::Loop { effects, plan }),
     )
     .map_err(|e| pipeline::locate_setting(req.machine, e))?
     .into_iter()

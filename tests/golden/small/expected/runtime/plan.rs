@@ -5,7 +5,7 @@
 #[allow(clippy::all, clippy::pedantic, clippy::indexing_slicing, unused_imports, dead_code)]
 pub mod plan {
     use gantrycomp_runtime::plan::{
-        bilinear, evaluate, periodic_value, segment, time_value, Grid, Input, Interp, Limits,
+        bilinear, direction, evaluate, periodic_value, segment, time_value, Grid, Input, Interp, Limits,
         PeriodicDef, PlanDef, PlanError, PlanExt, PlanView, SlaveDef, Source, Table2dDef,
         TableDef, TemperatureDef, Term, TimeTableDef, MAX_SLAVES, MAX_TABLES,
     };
