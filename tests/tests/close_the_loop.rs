@@ -259,3 +259,35 @@ fn sag_compensation_shrinks_the_held_out_residual() {
 fn abbe_compensation_shrinks_the_held_out_residual() {
     check("abbe", CASES);
 }
+
+/// Every effects file the diagnosis writes goes into a plan: a warm-up
+/// that the campaign shows only as a rate (τ long against the campaign) is
+/// named in the file's comments, not written as an entry `generate` would
+/// refuse. Measured on 8 cases: 20 rate-form entries, which before made
+/// `generate --effects` refuse the whole file.
+#[test]
+fn every_written_effects_file_goes_into_a_plan() {
+    let mut comments = 0;
+    for i in 0..CASES {
+        let c = campaign("thermal_time", i, 1, Options::default());
+        let (machine, cal, real) = read(&c);
+        let d = analyse(&cal, &real, &machine).unwrap_or_else(|e| panic!("{}: {e}", c.name));
+        let file = effects_file(&d.report, &machine.name, "the test");
+        comments += file
+            .comments
+            .iter()
+            .filter(|l| l.contains("grows without end"))
+            .count();
+        let text = file.to_toml();
+        let back = gantrycomp::effects::file::EffectsFile::from_toml_str(&text, Path::new("e.toml"))
+            .unwrap_or_else(|e| panic!("{}: {e}\n{text}", c.name));
+        Inputs {
+            machine,
+            measurements: cal,
+            builtin: false,
+        }
+        .plan_with_effects(&|_| {}, Some(back), OutlierPolicy::Drop)
+        .unwrap_or_else(|e| panic!("{}: the written file does not plan: {e}\n{text}", c.name));
+    }
+    eprintln!("rate forms named in the comments: {comments}");
+}

@@ -124,6 +124,18 @@ pub fn effects_file(report: &Report, machine: &str, fitted_on: &str) -> EffectsF
     for (entries, provenance) in accepted {
         let largest = entries.iter().map(size).fold(0.0, f64::max);
         for e in entries {
+            // A drift that grows without end has no compensation a plan can
+            // hold (`generate` refuses it): named, so that the rest of the
+            // file still goes into the plan.
+            if matches!(e, Compensation::ThermalRate { .. }) {
+                file.comments.push(format!(
+                    "not written (a drift that grows without end cannot be compensated: log the \
+                     machine temperature for the temperature form, or measure until the warm-up \
+                     settles): {}",
+                    e.summary()
+                ));
+                continue;
+            }
             if size(e) < MIN_DRIVE_SHARE * largest {
                 file.comments.push(format!(
                     "left out (below {:.0} % of the largest entry of {}): {}",
