@@ -2,8 +2,8 @@
 //! selection and the bumpless plan swap.
 
 use crate::plan::{
-    direction, evaluate, segment, Limits, PlanView, Seg, TemperatureDef, AXES, INPUT_VALUES, MAX_SLAVES,
-    MAX_TABLES, MAX_TEMPERATURES,
+    direction, evaluate, segment, Limits, PlanView, Seg, TemperatureDef, AXES, INPUT_VALUES,
+    MAX_SLAVES, MAX_TABLES, MAX_TEMPERATURES,
 };
 use crate::Real;
 

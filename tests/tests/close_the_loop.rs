@@ -279,8 +279,9 @@ fn every_written_effects_file_goes_into_a_plan() {
             .filter(|l| l.contains("grows without end"))
             .count();
         let text = file.to_toml();
-        let back = gantrycomp::effects::file::EffectsFile::from_toml_str(&text, Path::new("e.toml"))
-            .unwrap_or_else(|e| panic!("{}: {e}\n{text}", c.name));
+        let back =
+            gantrycomp::effects::file::EffectsFile::from_toml_str(&text, Path::new("e.toml"))
+                .unwrap_or_else(|e| panic!("{}: {e}\n{text}", c.name));
         Inputs {
             machine,
             measurements: cal,

@@ -403,10 +403,7 @@ fn the_effects_plan_has_every_format_2_part() {
     assert!(inputs
         .iter()
         .any(|i| matches!(i, Input::Temperature { .. })));
-    assert!(
-        p.direction_dependent(),
-        "the reversal gives reverse tables"
-    );
+    assert!(p.direction_dependent(), "the reversal gives reverse tables");
     // The committed statics are of this plan.
     let rp = RuntimePlan::from_plan(p).unwrap();
     assert_eq!(

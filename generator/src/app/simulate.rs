@@ -157,8 +157,9 @@ fn text_file(path: String, text: String) -> OutputFile {
 fn results_csv(rows: &[Row]) -> OutputFile {
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
     let effects = rows.iter().any(|r| r.non_delay_effects_um.is_some());
-    let mut csv =
-        String::from("experiment,feed_mm_min,drive,none_um,delayed_um,non_delay_um,improvement_pct");
+    let mut csv = String::from(
+        "experiment,feed_mm_min,drive,none_um,delayed_um,non_delay_um,improvement_pct",
+    );
     if effects {
         csv.push_str(",non_delay_effects_um,improvement_effects_pct");
     }

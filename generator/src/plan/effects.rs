@@ -146,7 +146,12 @@ pub(super) fn add_terms(
                 let mut out = vec![(slave_name(drive), lag)];
                 let b0_um = um_per_m_min * reference_feed_mm_min / 1000.0;
                 if b0_um != 0.0 {
-                    let mut t = term(drive.component(), Source::Constant { value: b0_um }, -1.0, e);
+                    let mut t = term(
+                        drive.component(),
+                        Source::Constant { value: b0_um },
+                        -1.0,
+                        e,
+                    );
                     t.input = Some(Input::Direction { axis });
                     out.push((slave_name(drive), t));
                 }

@@ -139,10 +139,9 @@ pub fn product(t: &Term, v: f64, inputs: &PlanInputs, hysteresis_mm_min: f64) ->
             sensor,
             reference_c,
         }) => inputs.temp_c[*sensor] - reference_c,
-        Some(Input::Direction { axis }) => crate::plan::direction_input(
-            inputs.v_mm_min[axis.index()],
-            hysteresis_mm_min,
-        ),
+        Some(Input::Direction { axis }) => {
+            crate::plan::direction_input(inputs.v_mm_min[axis.index()], hysteresis_mm_min)
+        }
     };
     t.gain * v * lever * input
 }
@@ -440,13 +439,14 @@ impl Format2 {
         if !plan.temperatures.is_empty() {
             f.last_temperature = param(x, "nLastTemperature");
         }
-        for k in 0..3 {
-            let used = plan.slaves.iter().flat_map(|s| &s.terms).any(|t| {
-                matches!(t.input, Some(Input::Direction { axis }) if axis.index() == k)
-            });
+        for (k, v) in ST_V.iter().enumerate() {
+            let used =
+                plan.slaves.iter().flat_map(|s| &s.terms).any(
+                    |t| matches!(t.input, Some(Input::Direction { axis }) if axis.index() == k),
+                );
             if used {
                 f.directions.push(Direction {
-                    v: ST_V[k],
+                    v,
                     out: direction_local(k),
                     band: param(x, "fHysteresis_mm_min"),
                     values: [x.lit(1.0), x.lit(-1.0), x.lit(0.0)],
@@ -531,9 +531,7 @@ fn term(plan: &CompensationPlan, t: &Term, x: &Text, temps: &[Temperature]) -> S
             let held = temps.get(*sensor).map_or("fTemp0_C", |t| t.held.as_str());
             e = format!("{e} * ({held} - {})", x.operand(*reference_c))
         }
-        Some(Input::Direction { axis }) => {
-            e = format!("{e} * {}", direction_local(axis.index()))
-        }
+        Some(Input::Direction { axis }) => e = format!("{e} * {}", direction_local(axis.index())),
     }
     e
 }
