@@ -1,7 +1,7 @@
 //! `FB_<p>CamSetup` (TwinCAT dialect, NC-cam variant) run cycle by cycle in
 //! the ST interpreter against mock Tc2_MC2 / Tc2_MC2_Camming blocks written
-//! in ST below. The mocks follow the documented PLCopen / Beckhoff command
-//! semantics (Infosys TF5050 and Tc2_MC2_Camming pages `MC_CamTableSelect`,
+//! in ST (`mocks/*.st`). The mocks follow the documented PLCopen / Beckhoff command
+//! semantics (Infosys TF5050 pages `MC_CamTableSelect` (TwinCAT 3 signature),
 //! `MC_CamIn`, `MC_CamOut`, `MC_ReadCamTableSlaveDynamics`, `MC_StartMode`):
 //! a rising edge of `Execute` starts a command, `Busy` while it runs, then
 //! `Done` (`InSync` for `MC_CamIn`) or `Error` + `ErrorID`; the outputs stay
@@ -23,339 +23,11 @@ use std::collections::BTreeMap;
 /// Cycles an NC command of the mocks runs (start cycle included).
 const NC_CYCLES: i64 = 3;
 
-const MOCK_TYPES: &str = "
-TYPE ST_AxisStatus :
-STRUCT
-    NotMoving : BOOL;
-    SynchronizedMotion : BOOL;  (* PLCopen state: coupled as a slave *)
-END_STRUCT
-END_TYPE
-TYPE NCTOPLC_AXIS_REF :
-STRUCT
-    SetPos : LREAL;
-    ActPos : LREAL;
-END_STRUCT
-END_TYPE
-TYPE MC_CAM_REF :
-STRUCT
-    pArray : UDINT;
-    ArraySize : UDINT;
-    TableType : UDINT;
-    NoOfRows : UDINT;
-    NoOfColumns : UDINT;
-END_STRUCT
-END_TYPE
-";
-
-/// The NC side shared by all blocks: which cam tables are loaded.
-const MOCK_NC: &str = "
-{attribute 'qualified_only'}
-VAR_GLOBAL
-    aLoaded : ARRAY[0..63] OF BOOL;
-    nCycles : INT := 3;
-    nErrNoTable : UDINT := 16#7001;   (* the mock's ids, not Beckhoff's *)
-    nErrBadTable : UDINT := 16#7002;
-END_VAR
-";
-
-const MOCK_BLOCKS: &str = "
-FUNCTION_BLOCK AXIS_REF
-VAR
-    NcToPlc : NCTOPLC_AXIS_REF;
-    Status : ST_AxisStatus;        (* updated by ReadStatus only, as in Tc2_MC2 *)
-    bMoving : BOOL;                (* test input: the axis moves *)
-    bCoupled : BOOL;               (* NC: slave of a cam coupling *)
-    nCamTableId : UDINT;
-    fSlaveOffset : LREAL;
-    nStartMode : INT;
-    nCouplings : UDINT;            (* couplings started on this slave *)
-    nCamInWhileCoupled : UDINT;
-    nSelectWhileCoupled : UDINT;   (* its table (re)created while coupled *)
-    nFailCamInId : UDINT;          (* test input: MC_CamIn fails with this id *)
-    nEvent : UDINT;                (* event clock of this slave *)
-    nSelectedAt : UDINT;
-    nCoupledAt : UDINT;
-    nDecoupledAt : UDINT;
-END_VAR
-METHOD ReadStatus
-Status.NotMoving := NOT bMoving;
-Status.SynchronizedMotion := bCoupled;
-END_METHOD
-END_FUNCTION_BLOCK
-
-FUNCTION_BLOCK MC_CamTableSelect
-VAR_IN_OUT
-    Master : AXIS_REF;
-    Slave : AXIS_REF;
-    CamTable : MC_CAM_REF;
-END_VAR
-VAR_INPUT
-    Execute : BOOL;
-    Periodic : BOOL;
-    MasterAbsolute : BOOL;
-    SlaveAbsolute : BOOL;
-    CamTableID : UDINT;
-END_VAR
-VAR_OUTPUT
-    Done : BOOL;
-    Busy : BOOL;
-    Error : BOOL;
-    ErrorID : UDINT;
-END_VAR
-VAR
-    bOld : BOOL;
-    bShow : BOOL;
-    nLeft : INT;
-    nStarts : UDINT;
-    nEdgesWhileBusy : UDINT;
-    nNeed : UDINT;
-END_VAR
-IF Execute AND NOT bOld THEN
-    IF Busy THEN
-        nEdgesWhileBusy := nEdgesWhileBusy + 1;
-    ELSE
-        nStarts := nStarts + 1;
-        Done := FALSE;
-        Error := FALSE;
-        ErrorID := 0;
-        IF Slave.bCoupled THEN
-            Slave.nSelectWhileCoupled := Slave.nSelectWhileCoupled + 1;
-        END_IF
-        IF CamTable.TableType = MC_TABLETYPE_MOTIONFUNCTION THEN
-            nNeed := CamTable.NoOfRows * SIZEOF(MC_MotionFunctionPoint);
-        ELSE
-            nNeed := CamTable.NoOfRows * CamTable.NoOfColumns * 8;
-        END_IF
-        IF CamTable.pArray = 0 OR CamTable.NoOfRows < 2 OR CamTable.ArraySize < nNeed THEN
-            Error := TRUE;
-            ErrorID := GVL_MockNc.nErrBadTable;
-        ELSE
-            Busy := TRUE;
-            nLeft := GVL_MockNc.nCycles;
-        END_IF
-    END_IF
-END_IF
-IF Busy THEN
-    nLeft := nLeft - 1;
-    IF nLeft <= 0 THEN
-        Busy := FALSE;
-        Done := TRUE;
-        bShow := TRUE;
-        GVL_MockNc.aLoaded[CamTableID] := TRUE;
-        Slave.nEvent := Slave.nEvent + 1;
-        Slave.nSelectedAt := Slave.nEvent;
-    END_IF
-END_IF
-IF NOT Execute AND NOT Busy AND NOT bShow THEN
-    Done := FALSE;
-    Error := FALSE;
-    ErrorID := 0;
-END_IF
-bShow := FALSE;
-bOld := Execute;
-END_FUNCTION_BLOCK
-
-FUNCTION_BLOCK MC_ReadCamTableSlaveDynamics
-VAR_INPUT
-    Execute : BOOL;
-    CamTableID : UDINT;
-    MasterPosition : LREAL;
-END_VAR
-VAR_OUTPUT
-    Done : BOOL;
-    Busy : BOOL;
-    SlavePosition : LREAL;
-    SlaveVelocity : LREAL;
-    SlaveAcceleration : LREAL;
-    Error : BOOL;
-    ErrorID : UDINT;
-END_VAR
-VAR
-    bOld : BOOL;
-    bShow : BOOL;
-    nLeft : INT;
-    nStarts : UDINT;
-    nEdgesWhileBusy : UDINT;
-    fMaster : LREAL;
-END_VAR
-IF Execute AND NOT bOld THEN
-    IF Busy THEN
-        nEdgesWhileBusy := nEdgesWhileBusy + 1;
-    ELSE
-        nStarts := nStarts + 1;
-        Done := FALSE;
-        Error := FALSE;
-        ErrorID := 0;
-        IF NOT GVL_MockNc.aLoaded[CamTableID] THEN
-            Error := TRUE;
-            ErrorID := GVL_MockNc.nErrNoTable;
-        ELSE
-            Busy := TRUE;
-            nLeft := GVL_MockNc.nCycles;
-            fMaster := MasterPosition;
-        END_IF
-    END_IF
-END_IF
-IF Busy THEN
-    nLeft := nLeft - 1;
-    IF nLeft <= 0 THEN
-        Busy := FALSE;
-        Done := TRUE;
-        bShow := TRUE;
-        (* The mock's table: 0.001 * master + 0.01 * table id (mm). *)
-        SlavePosition := 0.001 * fMaster + 0.01 * DINT_TO_LREAL(CamTableID);
-    END_IF
-END_IF
-IF NOT Execute AND NOT Busy AND NOT bShow THEN
-    Done := FALSE;
-    Error := FALSE;
-    ErrorID := 0;
-END_IF
-bShow := FALSE;
-bOld := Execute;
-END_FUNCTION_BLOCK
-
-FUNCTION_BLOCK MC_CamIn
-VAR_IN_OUT
-    Master : AXIS_REF;
-    Slave : AXIS_REF;
-END_VAR
-VAR_INPUT
-    Execute : BOOL;
-    MasterOffset : LREAL;
-    SlaveOffset : LREAL;
-    MasterScaling : LREAL;
-    SlaveScaling : LREAL;
-    StartMode : INT;
-    CamTableID : UDINT;
-END_VAR
-VAR_OUTPUT
-    InSync : BOOL;
-    Busy : BOOL;
-    Active : BOOL;
-    CommandAborted : BOOL;
-    Error : BOOL;
-    ErrorID : UDINT;
-END_VAR
-VAR
-    bOld : BOOL;
-    bShow : BOOL;
-    nLeft : INT;
-    nStarts : UDINT;
-    nEdgesWhileBusy : UDINT;
-    nMine : UDINT;
-END_VAR
-IF Execute AND NOT bOld THEN
-    IF Busy THEN
-        nEdgesWhileBusy := nEdgesWhileBusy + 1;
-    ELSE
-        nStarts := nStarts + 1;
-        InSync := FALSE;
-        CommandAborted := FALSE;
-        Error := FALSE;
-        ErrorID := 0;
-        IF Slave.bCoupled THEN
-            Slave.nCamInWhileCoupled := Slave.nCamInWhileCoupled + 1;
-        END_IF
-        IF NOT GVL_MockNc.aLoaded[CamTableID] THEN
-            Error := TRUE;
-            ErrorID := GVL_MockNc.nErrNoTable;
-        ELSIF Slave.nFailCamInId <> 0 THEN
-            Error := TRUE;
-            ErrorID := Slave.nFailCamInId;
-        ELSE
-            Busy := TRUE;
-            nLeft := GVL_MockNc.nCycles;
-            Slave.nCouplings := Slave.nCouplings + 1;
-            nMine := Slave.nCouplings;
-            Slave.bCoupled := TRUE;
-            Slave.nCamTableId := CamTableID;
-            Slave.fSlaveOffset := SlaveOffset;
-            Slave.nStartMode := StartMode;
-            Slave.nEvent := Slave.nEvent + 1;
-            Slave.nCoupledAt := Slave.nEvent;
-        END_IF
-    END_IF
-END_IF
-(* A coupling ends with MC_CamOut or is taken over by a newer MC_CamIn. *)
-IF (Busy OR Active) AND (NOT Slave.bCoupled OR Slave.nCouplings <> nMine) THEN
-    IF Slave.nCouplings <> nMine THEN
-        CommandAborted := TRUE;
-        bShow := TRUE;
-    END_IF
-    Busy := FALSE;
-    Active := FALSE;
-ELSIF Busy THEN
-    nLeft := nLeft - 1;
-    IF nLeft <= 0 THEN
-        Busy := FALSE;
-        Active := TRUE;
-        InSync := TRUE;
-        bShow := TRUE;
-    END_IF
-END_IF
-IF NOT Execute AND NOT Busy AND NOT bShow THEN
-    InSync := FALSE;
-    CommandAborted := FALSE;
-    Error := FALSE;
-    ErrorID := 0;
-END_IF
-bShow := FALSE;
-bOld := Execute;
-END_FUNCTION_BLOCK
-
-FUNCTION_BLOCK MC_CamOut
-VAR_IN_OUT
-    Slave : AXIS_REF;
-END_VAR
-VAR_INPUT
-    Execute : BOOL;
-END_VAR
-VAR_OUTPUT
-    Done : BOOL;
-    Busy : BOOL;
-    Error : BOOL;
-    ErrorID : UDINT;
-END_VAR
-VAR
-    bOld : BOOL;
-    bShow : BOOL;
-    nLeft : INT;
-    nStarts : UDINT;
-    nEdgesWhileBusy : UDINT;
-END_VAR
-IF Execute AND NOT bOld THEN
-    IF Busy THEN
-        nEdgesWhileBusy := nEdgesWhileBusy + 1;
-    ELSE
-        nStarts := nStarts + 1;
-        Done := FALSE;
-        Error := FALSE;
-        ErrorID := 0;
-        Busy := TRUE;
-        nLeft := GVL_MockNc.nCycles;
-    END_IF
-END_IF
-IF Busy THEN
-    nLeft := nLeft - 1;
-    IF nLeft <= 0 THEN
-        Busy := FALSE;
-        Done := TRUE;
-        bShow := TRUE;
-        Slave.bCoupled := FALSE;
-        Slave.nEvent := Slave.nEvent + 1;
-        Slave.nDecoupledAt := Slave.nEvent;
-    END_IF
-END_IF
-IF NOT Execute AND NOT Busy AND NOT bShow THEN
-    Done := FALSE;
-    Error := FALSE;
-    ErrorID := 0;
-END_IF
-bShow := FALSE;
-bOld := Execute;
-END_FUNCTION_BLOCK
-";
+/// The mocks (ST text): types, `AXIS_REF` and the Tc2_MC2 blocks; the
+/// NC's shared state; the camming blocks (TF5050 signatures).
+const MOCK_MC2: &str = include_str!("mocks/mc2.st");
+const MOCK_NC: &str = include_str!("mocks/gvl.st");
+const MOCK_CAMMING: &str = include_str!("mocks/camming.st");
 
 /// The value at `path` (`a.b.c`) of a struct value.
 fn at(v: &Val, path: &str) -> Val {
@@ -414,7 +86,7 @@ impl Rig {
         files.get(&fb)?;
         // Mocks first: the loader keeps the given order within a rank.
         let mut st: Vec<(String, String)> = vec![
-            ("Mock_Types".into(), MOCK_TYPES.into()),
+            ("Mock_Tc2_MC2".into(), MOCK_MC2.into()),
             (
                 "GVL_MockNc".into(),
                 MOCK_NC.replace(
@@ -422,7 +94,7 @@ impl Rig {
                     &format!("nCycles : INT := {nc_cycles};"),
                 ),
             ),
-            ("Mock_Tc2_MC2".into(), MOCK_BLOCKS.into()),
+            ("Mock_Camming".into(), MOCK_CAMMING.into()),
         ];
         st.extend(
             files
@@ -473,6 +145,19 @@ impl Rig {
 
     fn inst(&self, fb: &str, s: &str, field: &str) -> Val {
         at(&self.var(&format!("{fb}{s}")), field)
+    }
+
+    /// Element `id` of the mock NC's array `name`.
+    fn nc(&self, name: &str, id: i64) -> i64 {
+        match self.p.global("GVL_MockNc", name).unwrap() {
+            Val::Arr(a) => int(&a[id as usize]),
+            v => panic!("{name}: {v:?}"),
+        }
+    }
+
+    /// The cam table id of slave `s`.
+    fn table_id(&self, s: &str) -> i64 {
+        int(&self.inst("fbCamIn", s, "CamTableID"))
     }
 
     fn axis(&self, s: &str, field: &str) -> Val {
@@ -597,7 +282,7 @@ impl Rig {
     fn invariants(&self) {
         for s in &self.slaves {
             assert_eq!(
-                int(&self.axis(s, "nSelectWhileCoupled")),
+                self.nc("aSelectWhileCoupled", self.table_id(s)),
                 0,
                 "{s}: cam table (re)selected while its slave is coupled\n{}",
                 self.tail()
@@ -649,7 +334,7 @@ impl Rig {
                 "{s}: not bumpless"
             );
             assert!(
-                int(&self.axis(s, "nSelectedAt")) < int(&self.axis(s, "nCoupledAt")),
+                self.nc("aSelectedAt", id) < int(&self.axis(s, "nCoupledAt")),
                 "{s}: coupled before its table was selected\n{}",
                 self.tail()
             );
@@ -705,7 +390,7 @@ fn couple_and_recouple(rig: &mut Rig) -> (usize, usize) {
         );
         let (out, sel) = (
             int(&rig.axis(s, "nDecoupledAt")),
-            int(&rig.axis(s, "nSelectedAt")),
+            rig.nc("aSelectedAt", rig.table_id(s)),
         );
         assert!(
             out > 0 && out < sel,

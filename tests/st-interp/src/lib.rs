@@ -786,6 +786,10 @@ impl Program {
             ("MC_STARTMODE_RELATIVE", 2),
             ("MC_STARTMODE_MASTERABS_SLAVEREL", 3),
             ("MC_STARTMODE_MASTERREL_SLAVEABS", 4),
+            // E_PositionType of Tc2_MC2 (values assumed: the generated
+            // code only passes the name).
+            ("POSITIONTYPE_ABSOLUTE", 1),
+            ("POSITIONTYPE_RELATIVE", 2),
         ] {
             self.lib_consts.insert(n.into(), Val::Int(v));
         }
@@ -883,8 +887,11 @@ impl Program {
                     .entry(name.to_string())
                     .or_default()
                     .extend(vars);
-            } else if p.at_kw("FUNCTION_BLOCK") || p.at_kw("FUNCTION") {
-                let is_fb = p.at_kw("FUNCTION_BLOCK");
+            } else if p.at_kw("FUNCTION_BLOCK") || p.at_kw("FUNCTION") || p.at_kw("PROGRAM") {
+                // A program is run like a function block with one instance
+                // (the test's frame); its VAR are its state.
+                let is_program = p.at_kw("PROGRAM");
+                let is_fb = is_program || p.at_kw("FUNCTION_BLOCK");
                 p.i += 1;
                 let pname = p.id()?;
                 let ret = if !is_fb {
@@ -927,7 +934,9 @@ impl Program {
                         ));
                     }
                 }
-                let end = if is_fb {
+                let end = if is_program {
+                    "END_PROGRAM"
+                } else if is_fb {
                     "END_FUNCTION_BLOCK"
                 } else {
                     "END_FUNCTION"
@@ -1139,13 +1148,11 @@ impl Program {
         };
         let is_var = f.contains_key(&path[0].0) || path.len() > 1;
         if !is_var {
-            if !args.is_empty() {
-                return Err(format!(
-                    "{}: functions take positional arguments",
-                    path[0].0
-                ));
+            if args.is_empty() {
+                self.call_function(&path[0].0, Vec::new())?;
+            } else {
+                self.call_function_named(f, &path[0].0, args)?;
             }
-            self.call_function(&path[0].0, Vec::new())?;
             return Ok(());
         }
         let whole = self.path_type(f, path).ok();
@@ -1278,6 +1285,50 @@ impl Program {
             .remove(name)
             .map(|(_, v)| v)
             .unwrap_or(Val::Bool(false)))
+    }
+
+    /// A function called as a statement with named arguments,
+    /// `F(a := x, Axis := ax);` (its result is dropped): every input must be
+    /// given, VAR_IN_OUT by variable, copied in and back.
+    fn call_function_named(&self, f: &mut Frame, name: &str, args: &[(String, Expr)]) -> R<()> {
+        let pou = self
+            .pous
+            .get(name)
+            .ok_or_else(|| format!("function {name} is outside the subset"))?;
+        let ret = pou
+            .ret
+            .clone()
+            .ok_or_else(|| format!("{name} is not a function"))?;
+        let mut frame = self.instance(name)?;
+        let mut refs = Vec::new();
+        for (arg, e) in args {
+            let v = if pou.in_outs.contains(arg) {
+                let Expr::Path(p) = e else {
+                    return Err(format!("{name}.{arg} is VAR_IN_OUT: pass a variable"));
+                };
+                refs.push((arg, p));
+                self.read(f, p)?
+            } else if pou.inputs.contains(arg) {
+                self.eval(f, e)?
+            } else {
+                return Err(format!("{arg} is not an input of {name}"));
+            };
+            self.set(&mut frame, arg, v)
+                .map_err(|e| format!("{name}.{arg}: {e}"))?;
+        }
+        for input in pou.inputs.iter().chain(&pou.in_outs) {
+            if !args.iter().any(|(a, _)| a == input) {
+                return Err(format!("{name}: the input {input} is not given"));
+            }
+        }
+        frame.insert(name.to_string(), (ret.clone(), default_of(self, &ret)?));
+        self.exec(&mut frame, &pou.body)?;
+        for (arg, p) in refs {
+            let (_, v) = frame.remove(arg).ok_or("missing in-out")?;
+            let idx = self.indices(f, p)?;
+            self.assign(f, p, &idx, v)?;
+        }
+        Ok(())
     }
 
     /// The indices of every part of `path`.
@@ -1445,6 +1496,9 @@ impl Program {
             ("LINT_TO_DINT", [Val::Int(x)]) => dint(*x, "LINT_TO_DINT")?,
             ("DINT_TO_UDINT", [Val::Int(x)]) if (0..=u32::MAX as i64).contains(x) => Val::Int(*x),
             ("DINT_TO_LREAL", [Val::Int(x)]) => Val::Real(*x as f64),
+            ("UDINT_TO_LREAL", [Val::Int(x)]) if (0..=u32::MAX as i64).contains(x) => {
+                Val::Real(*x as f64)
+            }
             ("ABS", [Val::Real(x)]) => Val::Real(x.abs()),
             _ => return Err(format!("function {name}({a:?}) is outside the subset")),
         })

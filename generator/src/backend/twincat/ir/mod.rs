@@ -32,8 +32,9 @@ use serde::Serialize;
 
 /// TwinCAT libraries a generated object uses directly.
 pub mod lib {
-    /// Tc2_MC2: `AXIS_REF`, `MC_Power`, `MC_GearInMultiMaster`,
-    /// `MC_ExtSetPointGenEnable`, `MC_ExtSetPointGenFeed`.
+    /// Tc2_MC2: `AXIS_REF`, `MC_Power`, `MC_Reset`, `MC_SetPosition`,
+    /// `MC_GearInMultiMaster`, `MC_GearOut`, `MC_ExtSetPointGenEnable`,
+    /// `MC_ExtSetPointGenDisable`, `MC_ExtSetPointGenFeed`.
     pub const MC2: &str = "Tc2_MC2";
     /// Tc2_MC2_Camming (TF5050 NC Camming): `MC_CAM_REF`,
     /// `MC_MotionFunctionPoint`, `MC_CamTableSelect`, `MC_CamIn`, `MC_CamOut`,
@@ -41,6 +42,9 @@ pub mod lib {
     pub const CAMMING: &str = "Tc2_MC2_Camming";
     /// Tc2_Utilities: `LrealIsFinite`.
     pub const UTILITIES: &str = "Tc2_Utilities";
+    /// Tc2_System: `GETCURTASKINDEXEX` (with `_TaskInfo` of
+    /// `TwinCAT_SystemInfoVarList`, the task's cycle time).
+    pub const SYSTEM: &str = "Tc2_System";
     /// TcUnit: `FB_TestSuite`, `TEST`, the asserts, `RUN`.
     pub const TCUNIT: &str = "TcUnit";
 }
@@ -181,7 +185,7 @@ const MAIN: Spec = spec(
     "POUs",
     "st/MAIN.decl.st",
     Some("st/MAIN.impl.st"),
-    &[lib::MC2, lib::UTILITIES],
+    &[lib::MC2, lib::SYSTEM, lib::UTILITIES],
 );
 const FB_CAM_SETUP: Spec = spec(
     "POUs",
@@ -270,6 +274,15 @@ struct DirSel {
     flag: String,
 }
 
+/// A virtual axis `MAIN` aligns (`MC_SetPosition`) to the set position of
+/// the first drive it masters before the gear couples.
+#[derive(Serialize)]
+pub(super) struct AlignAxis {
+    pub(super) name: &'static str,
+    /// The drive whose set position it takes.
+    pub(super) drive: String,
+}
+
 #[derive(Serialize)]
 struct DirAxis {
     name: &'static str,
@@ -322,6 +335,8 @@ pub struct StIr {
     /// The direction-dependent tables, `` `aT` / `aT_R` `` comma separated.
     reverse_list: String,
     dir_axes: Vec<DirAxis>,
+    /// The virtual axes that master a drive, with the first such drive.
+    align_axes: Vec<AlignAxis>,
     tables: Vec<tables::Table>,
     slaves: Vec<comp::Slave>,
     /// The terms, tables and inputs of plan format 2.
@@ -447,6 +462,15 @@ impl StIr {
                     name: AXIS_NAMES[k],
                     v: comp::ST_V[k],
                     flag: format!("bRev{}", AXIS_NAMES[k]),
+                })
+                .collect(),
+            align_axes: AXIS_NAMES
+                .iter()
+                .filter_map(|&a| {
+                    slaves.iter().find(|s| s.master == a).map(|s| AlignAxis {
+                        name: a,
+                        drive: s.name.clone(),
+                    })
                 })
                 .collect(),
             tables,

@@ -34,6 +34,17 @@ pub(super) const TEMPERATURE_HELD: (&str, u16, Option<&str>) = (
 /// coupling take a few NC cycles, a table of 10 000 points some 100 ms.
 const CAM_TIMEOUT_S: f64 = 10.0;
 
+/// The longest an NC command of `MAIN`'s life cycle may take, s (power,
+/// set-point generator, alignment, coupling, decoupling, reset: a few NC
+/// cycles each; the ramp of the offsets to 0: fMaxOffset_um / fMaxStep_um
+/// cycles, under a second for the usual limits).
+const NC_TIMEOUT_S: f64 = 10.0;
+
+/// How far a drive's set position may be from its virtual axis' after the
+/// alignment, mm: the gear coupling keeps any difference as a permanent
+/// shift, so only rounding is allowed (1 µm).
+const MAX_ALIGN_MM: f64 = 0.001;
+
 /// The declaration of `GVL_<p>Param`.
 pub(super) fn declaration(ir: &StIr) -> Declaration {
     let real = |n: &str, v: f64| Var::new(n, LREAL).init(Value::Real(v));
@@ -60,6 +71,21 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     v.push(real("fMaxSkew_um", l.max_skew_um));
     v.push(real("fDriveSpacing_mm", l.drive_spacing_mm));
     v.push(real("fCycleTime_s", l.cycle_time_s));
+    if ir.dialect == super::super::decl::Dialect::TwinCat {
+        v.push(real("fNcTimeout_s", NC_TIMEOUT_S).note(
+            3,
+            "longest NC command or ramp of MAIN's life cycle",
+        ));
+        v.push(
+            Var::new("nNcTimeoutCycles", UDINT)
+                .init(Value::Int((NC_TIMEOUT_S / l.cycle_time_s).ceil() as i64))
+                .note(3, "fNcTimeout_s in cycles"),
+        );
+        v.push(real("fMaxAlign_mm", MAX_ALIGN_MM).note(
+            3,
+            "largest drive - virtual axis set position difference at coupling",
+        ));
+    }
     if ir.nc_cam {
         v.push(real("fCamTimeout_s", CAM_TIMEOUT_S).note(
             2,

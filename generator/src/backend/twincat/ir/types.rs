@@ -71,6 +71,53 @@ pub(super) fn error_codes(ir: &StIr) -> Declaration {
             "an NC cam command did not end within fCamTimeout_s".into(),
         ));
     }
+    if ir.dialect == super::super::decl::Dialect::TwinCat {
+        // MAIN's life cycle (TwinCAT only: the IEC dialect has no MAIN).
+        for (name, value, gap, text) in [
+            ("Power", 30, 11, "an MC_Power reported an error: see nNcErrorId"),
+            (
+                "ExtSetPoint",
+                31,
+                5,
+                "MC_ExtSetPointGenEnable or -Disable failed: see nNcErrorId",
+            ),
+            (
+                "Gear",
+                32,
+                12,
+                "MC_GearInMultiMaster failed or was aborted, or a drive lost its coupling",
+            ),
+            ("GearOut", 33, 9, "MC_GearOut failed: see nNcErrorId"),
+            ("SetPosition", 34, 5, "MC_SetPosition failed: see nNcErrorId"),
+            (
+                "NotStandstill",
+                35,
+                3,
+                "a master or drive moved while the gear was being coupled: refused",
+            ),
+            (
+                "NotAligned",
+                36,
+                6,
+                "a drive stands more than fMaxAlign_mm from its virtual axis: not coupled",
+            ),
+            ("Reset", 37, 11, "MC_Reset failed: see nNcErrorId"),
+            (
+                "NcTimeout",
+                38,
+                7,
+                "an NC command or the ramp did not end within fNcTimeout_s",
+            ),
+            (
+                "NonFiniteNcValue",
+                39,
+                0,
+                "an NC set position was NaN or infinite: not used",
+            ),
+        ] {
+            values.push(v(name, value, gap.max(1), text.into()));
+        }
+    }
     Declaration::new(
         &ir.names.e_error,
         Kind::Enum {
