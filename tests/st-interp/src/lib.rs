@@ -668,6 +668,24 @@ impl P<'_> {
     }
 }
 
+/// `a` and `b` have the same arrays, fields and scalar kinds.
+fn same_shape(a: &Val, b: &Val) -> bool {
+    match (a, b) {
+        (Val::Arr(x), Val::Arr(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_shape(p, q))
+        }
+        (Val::Struct(x), Val::Struct(y)) => {
+            x.len() == y.len()
+                && x.iter()
+                    .all(|(k, p)| y.get(k).is_some_and(|q| same_shape(p, q)))
+        }
+        (Val::Real(_), Val::Real(_)) | (Val::Int(_), Val::Int(_)) | (Val::Bool(_), Val::Bool(_)) => {
+            true
+        }
+        _ => false,
+    }
+}
+
 fn default_of(prog: &Program, ty: &Ty) -> R<Val> {
     Ok(match ty {
         Ty::Real => Val::Real(0.0),
@@ -1014,6 +1032,22 @@ impl Program {
             .and_then(|g| g.get(name))
             .map(|(_, v)| v.clone())
             .ok_or_else(|| format!("no {gvl}.{name}"))
+    }
+
+    /// Set a variable of a global variable list (type-checked): a test's
+    /// stand-in for what the runtime system writes (e.g. `_TaskInfo`).
+    pub fn set_global(&self, gvl: &str, name: &str, v: Val) -> R<()> {
+        let mut g = self.globals.borrow_mut();
+        let (ty, slot) = g
+            .get_mut(gvl)
+            .and_then(|m| m.get_mut(name))
+            .ok_or_else(|| format!("no {gvl}.{name}"))?;
+        *slot = match (&v, &*slot) {
+            // An array or struct: written whole, same shape and scalars.
+            (Val::Arr(_) | Val::Struct(_), old) if same_shape(old, &v) => v,
+            _ => coerce(ty, v)?,
+        };
+        Ok(())
     }
 
     /// Set element `index` (declared bounds) of a one-dimensional array
