@@ -249,12 +249,13 @@ impl Rig {
         }
         let b = |v: Val| if boolean(&v) { '1' } else { '0' };
         let mut line = format!(
-            "{:4} start {} state {:3} err {} nc {} |",
+            "{:4} start {} state {:3} err {} nc {} skew {} |",
             self.cycle,
             b(self.var("bStart")),
             s,
             self.error_id(),
             int(&self.var("nNcErrorId")),
+            real(&self.get("fbSupervision", "fSkew_um")),
         );
         for (d, _) in &self.drives {
             let ax = format!("axDrive{d}");
@@ -387,12 +388,14 @@ impl Rig {
         self.input("bStart", true);
         self.run_until(2000, |r| r.state() == 70 || r.state() == 999);
         assert_eq!(self.state(), 70, "not started\n{}", self.tail());
+        assert_eq!(self.error_id(), 0, "an error while starting\n{}", self.tail());
     }
 
     fn stops(&mut self) {
         self.input("bStart", false);
         self.run_until(4000, |r| r.state() == 0 || r.state() == 999);
         assert_eq!(self.state(), 0, "not stopped\n{}", self.tail());
+        assert_eq!(self.error_id(), 0, "an error while stopping\n{}", self.tail());
         assert!(self.all_drives("bCoupled", false) && self.all_drives("bPowered", false));
         for (d, _) in &self.drives {
             assert!(!boolean(&self.get(&format!("axComp{d}"), "bExtEnabled")), "{d}");
@@ -464,6 +467,7 @@ fn life_cycle(rig: &mut Rig) {
     rig.move_masters([130.0, 115.0, 112.0], 40);
     rig.steps(100);
     assert!(boolean(&rig.var("bCompensating")));
+    assert_eq!(rig.error_id(), 0, "an error while compensating\n{}", rig.tail());
     let moved: Vec<f64> = (0..offsets).map(|k| rig.offset_um(k)).collect();
     assert!(
         moved.iter().any(|o| *o != 0.0),

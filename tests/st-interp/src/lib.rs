@@ -704,8 +704,14 @@ fn default_of(prog: &Program, ty: &Ty) -> R<Val> {
                 .get(name)
                 .ok_or_else(|| format!("unknown struct {name}"))?;
             let mut m = BTreeMap::new();
+            // A field's (or a nested block instance variable's) declared
+            // initial value, as TwinCAT initialises nested instances.
             for f in fields {
-                m.insert(f.name.clone(), default_of(prog, &f.ty)?);
+                let v = match &f.init {
+                    Some(init) => coerce(&f.ty, prog.eval(&Frame::new(), init)?)?,
+                    None => default_of(prog, &f.ty)?,
+                };
+                m.insert(f.name.clone(), v);
             }
             Val::Struct(m)
         }
