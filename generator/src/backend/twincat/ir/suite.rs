@@ -102,15 +102,14 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     let comp = || Type::named(&ir.names.fb_comp);
     let vars = vec![
         Var::new("afbComp", per_vector(comp())),
-        Var::new("abRan", per_vector(BOOL)),
+        Var::new("anCycles", per_vector(DINT)).note(3, "cycles each test has run"),
         Var::new("fbNan", comp()),
         Var::new("fbInf", comp()),
-        Var::new("bRanNan", BOOL),
-        Var::new("bRanInf", BOOL),
+        Var::new("nNanCycles", DINT),
+        Var::new("nInfCycles", DINT),
         Var::new("fNan", LREAL),
         Var::new("fInf", LREAL),
         Var::new("pBits", Type::Pointer(Box::new(LWORD))),
-        Var::new("n", DINT),
     ];
     Declaration::new(
         &ir.names.fb_test,
