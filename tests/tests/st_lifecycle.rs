@@ -731,3 +731,60 @@ fn main_refuses_a_misaligned_drive() {
         .sum();
     assert_eq!(n, 0, "coupled a misaligned drive");
 }
+
+/// The TcUnit suite spreads its block calls over PLC cycles: no loop, each
+/// test one call site per branch (the fault-hold tests two, in exclusive
+/// branches), so a cycle makes at most tests + 2 calls; and it still runs
+/// as many cycles as the runtime's expected values were computed for.
+#[test]
+fn the_tcunit_suite_calls_each_block_once_per_cycle() {
+    for (plan, prefix) in [
+        (&builtin().plan, "Paper"),
+        (&golden::case("small").plan, "Small"),
+        (&golden::case("wide").plan, "Wide"),
+    ] {
+        let files = gantrycomp_tests::st_files(plan, prefix, twincat::Dialect::TwinCat);
+        let suite = &files[&format!("FB_{prefix}Comp_Test")];
+        assert!(!suite.contains("FOR "), "{prefix}: a loop of block calls in one cycle");
+        let calls = |name: &str| {
+            suite
+                .lines()
+                .filter(|l| {
+                    let l = l.trim_start();
+                    l.starts_with(name) && l.contains("(fQx")
+                })
+                .count()
+        };
+        let tests = suite.matches("TEST('vector_").count();
+        assert!(tests >= 4, "{prefix}: {tests} tests");
+        assert_eq!(calls("afbComp["), tests, "{prefix}");
+        assert_eq!(calls("fbNan("), 2, "{prefix}");
+        assert_eq!(calls("fbInf("), 2, "{prefix}");
+        assert_eq!(suite.matches("TEST_FINISHED();").count(), tests + 2);
+        // Every test counts its cycles up to the suite's number of cycles.
+        let n = suite
+            .split("IF anCycles[0] < ")
+            .nth(1)
+            .and_then(|r| r.split(' ').next())
+            .and_then(|n| n.parse::<u32>().ok())
+            .expect("the cycle count of test 0");
+        let max = {
+            plan
+                .slaves
+                .iter()
+                .flat_map(|s| {
+                    gantrycomp::lower::test_positions(plan)
+                        .into_iter()
+                        .map(move |q| plan.offset_um(s, q).abs())
+                })
+                .fold(0.0, f64::max)
+                .min(plan.limits.max_offset_um)
+        };
+        // Enough cycles for the slew limit to reach the largest offset.
+        let step = plan.limits.max_step_um;
+        assert!(
+            f64::from(n) * step >= max && f64::from(n) * step <= max + 3.0 * step,
+            "{prefix}: {n} cycles of {step} µm for {max} µm"
+        );
+    }
+}
