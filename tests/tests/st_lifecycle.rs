@@ -67,7 +67,9 @@ fn real(v: &Val) -> f64 {
 fn put(val: &mut Val, path: &[&str], v: Val) {
     match val {
         Val::Struct(m) => {
-            let slot = m.get_mut(path[0]).unwrap_or_else(|| panic!("no {}", path[0]));
+            let slot = m
+                .get_mut(path[0])
+                .unwrap_or_else(|| panic!("no {}", path[0]));
             if path.len() == 1 {
                 *slot = v;
             } else {
@@ -172,7 +174,10 @@ impl Rig {
             states: Vec::new(),
             allow_moving_couple: false,
         };
-        let mut info = rig.p.global("TwinCAT_SystemInfoVarList", "_TaskInfo").unwrap();
+        let mut info = rig
+            .p
+            .global("TwinCAT_SystemInfoVarList", "_TaskInfo")
+            .unwrap();
         put(
             &mut info,
             &["0", "CycleTime"],
@@ -184,14 +189,22 @@ impl Rig {
         // Masters, drives and compensation axes at distinct positions: the
         // alignment and the feed's start must cope.
         for (k, a) in ["X", "Y", "Z"].iter().enumerate() {
-            rig.set(&format!("axVirtual{a}"), "NcToPlc.SetPos", Val::Real(-5.0 - k as f64));
+            rig.set(
+                &format!("axVirtual{a}"),
+                "NcToPlc.SetPos",
+                Val::Real(-5.0 - k as f64),
+            );
         }
         for (k, (d, m)) in rig.drives.clone().iter().enumerate() {
             let pos = 100.0 + 10.0 * ["X", "Y", "Z"].iter().position(|a| a == m).unwrap() as f64;
             rig.set(&format!("axDrive{d}"), "NcToPlc.SetPos", Val::Real(pos));
             rig.set(&format!("axDrive{d}"), "NcToPlc.ActPos", Val::Real(pos));
             rig.set(&format!("axDrive{d}"), "bHomed", Val::Bool(true));
-            rig.set(&format!("axComp{d}"), "NcToPlc.SetPos", Val::Real(7.0 + k as f64));
+            rig.set(
+                &format!("axComp{d}"),
+                "NcToPlc.SetPos",
+                Val::Real(7.0 + k as f64),
+            );
         }
         rig
     }
@@ -285,22 +298,56 @@ impl Rig {
         for (k, (d, m)) in self.drives.iter().enumerate() {
             let ax = format!("axDrive{d}");
             let n = |field: &str| int(&self.get(&ax, field));
-            assert_eq!(n("nPowerOffWhileCoupled"), 0, "{d}: power off while coupled\n{}", t());
+            assert_eq!(
+                n("nPowerOffWhileCoupled"),
+                0,
+                "{d}: power off while coupled\n{}",
+                t()
+            );
             assert_eq!(n("nCoupleWhileCoupled"), 0, "{d}: coupled twice\n{}", t());
             if !self.allow_moving_couple {
-                assert_eq!(n("nCoupleWhileMoving"), 0, "{d}: coupled while moving\n{}", t());
-                assert_eq!(n("nMovedDuringCoupling"), 0, "{d}: master moved while coupling\n{}", t());
+                assert_eq!(
+                    n("nCoupleWhileMoving"),
+                    0,
+                    "{d}: coupled while moving\n{}",
+                    t()
+                );
+                assert_eq!(
+                    n("nMovedDuringCoupling"),
+                    0,
+                    "{d}: master moved while coupling\n{}",
+                    t()
+                );
             }
-            assert_eq!(n("nGearOutWhileMoving"), 0, "{d}: decoupled in motion\n{}", t());
+            assert_eq!(
+                n("nGearOutWhileMoving"),
+                0,
+                "{d}: decoupled in motion\n{}",
+                t()
+            );
             if n("nGearings") > 0 {
                 // Virtual axis aligned to the drive when the gear coupled.
                 let mis = real(&self.get(&ax, "fCoupleMisalign_mm"));
-                assert!(mis.abs() <= 0.001, "{d}: coupled {mis} mm from its virtual axis\n{}", t());
+                assert!(
+                    mis.abs() <= 0.001,
+                    "{d}: coupled {mis} mm from its virtual axis\n{}",
+                    t()
+                );
             }
             let comp = format!("axComp{d}");
             let c = |field: &str| int(&self.get(&comp, field));
-            assert_eq!(c("nPowerOffWhileExt"), 0, "{d}: power off with the set-point generator on\n{}", t());
-            assert_eq!(c("nFeedWhileDisabled"), 0, "{d}: fed while not enabled\n{}", t());
+            assert_eq!(
+                c("nPowerOffWhileExt"),
+                0,
+                "{d}: power off with the set-point generator on\n{}",
+                t()
+            );
+            assert_eq!(
+                c("nFeedWhileDisabled"),
+                0,
+                "{d}: fed while not enabled\n{}",
+                t()
+            );
             assert_eq!(
                 real(&self.get(&comp, "fFirstFeedJump_mm")),
                 0.0,
@@ -337,7 +384,12 @@ impl Rig {
             // Decoupling only once the offsets are ramped out.
             if matches!(self.state(), 110 | 115) {
                 let sum = self.offset_um(k) + self.cam_mm(d) * 1000.0;
-                assert_eq!(sum, 0.0, "{d}: MC_GearOut with an offset of {sum} µm\n{}", t());
+                assert_eq!(
+                    sum,
+                    0.0,
+                    "{d}: MC_GearOut with an offset of {sum} µm\n{}",
+                    t()
+                );
             }
         }
         for a in ["X", "Y", "Z"] {
@@ -388,17 +440,30 @@ impl Rig {
         self.input("bStart", true);
         self.run_until(2000, |r| r.state() == 70 || r.state() == 999);
         assert_eq!(self.state(), 70, "not started\n{}", self.tail());
-        assert_eq!(self.error_id(), 0, "an error while starting\n{}", self.tail());
+        assert_eq!(
+            self.error_id(),
+            0,
+            "an error while starting\n{}",
+            self.tail()
+        );
     }
 
     fn stops(&mut self) {
         self.input("bStart", false);
         self.run_until(4000, |r| r.state() == 0 || r.state() == 999);
         assert_eq!(self.state(), 0, "not stopped\n{}", self.tail());
-        assert_eq!(self.error_id(), 0, "an error while stopping\n{}", self.tail());
+        assert_eq!(
+            self.error_id(),
+            0,
+            "an error while stopping\n{}",
+            self.tail()
+        );
         assert!(self.all_drives("bCoupled", false) && self.all_drives("bPowered", false));
         for (d, _) in &self.drives {
-            assert!(!boolean(&self.get(&format!("axComp{d}"), "bExtEnabled")), "{d}");
+            assert!(
+                !boolean(&self.get(&format!("axComp{d}"), "bExtEnabled")),
+                "{d}"
+            );
         }
     }
 
@@ -443,7 +508,12 @@ fn life_cycle(rig: &mut Rig) {
     rig.run_until(200, |r| r.state() == 20);
     rig.steps(20);
     assert_eq!(rig.state(), 20, "{}", rig.tail());
-    assert_eq!(rig.error_id(), 0, "not homed is no error before homing\n{}", rig.tail());
+    assert_eq!(
+        rig.error_id(),
+        0,
+        "not homed is no error before homing\n{}",
+        rig.tail()
+    );
     for (d, _) in rig.drives.clone() {
         rig.set(&format!("axDrive{d}"), "bHomed", Val::Bool(true));
     }
@@ -467,7 +537,12 @@ fn life_cycle(rig: &mut Rig) {
     rig.move_masters([130.0, 115.0, 112.0], 40);
     rig.steps(100);
     assert!(boolean(&rig.var("bCompensating")));
-    assert_eq!(rig.error_id(), 0, "an error while compensating\n{}", rig.tail());
+    assert_eq!(
+        rig.error_id(),
+        0,
+        "an error while compensating\n{}",
+        rig.tail()
+    );
     let moved: Vec<f64> = (0..offsets).map(|k| rig.offset_um(k)).collect();
     assert!(
         moved.iter().any(|o| *o != 0.0),
@@ -483,7 +558,11 @@ fn life_cycle(rig: &mut Rig) {
     assert_eq!(rig.state(), 70);
     for k in 0..offsets {
         let d = rig.drives[k].0.clone();
-        assert_eq!(rig.offset_um(k) + rig.cam_mm(&d) * 1000.0, 0.0, "{d}: not ramped out");
+        assert_eq!(
+            rig.offset_um(k) + rig.cam_mm(&d) * 1000.0,
+            0.0,
+            "{d}: not ramped out"
+        );
     }
     assert!(rig.all_drives("bPowered", true) && rig.all_drives("bCoupled", true));
     rig.input("bCompensate", true);
@@ -517,7 +596,11 @@ fn life_cycle(rig: &mut Rig) {
     );
     for (d, _) in rig.drives.clone() {
         assert_eq!(int(&rig.drive_field(&d, "nGearOuts")), 1, "{d}");
-        assert_eq!(int(&rig.get(&format!("axComp{d}"), "nExtDisables")), 1, "{d}");
+        assert_eq!(
+            int(&rig.get(&format!("axComp{d}"), "nExtDisables")),
+            1,
+            "{d}"
+        );
     }
     assert!(rig.all_drives("bPowered", false) && rig.all_drives("bCoupled", false));
     // Restart from where the axes stand now.
@@ -557,7 +640,12 @@ fn fails_and_recovers(
     }
     rig.run_until(3000, |r| r.state() == 999);
     assert_eq!(rig.error_id(), code, "{ax}.{field}\n{}", rig.tail());
-    assert_eq!(int(&rig.var("nNcErrorId")), 0x4711, "{ax}.{field}\n{}", rig.tail());
+    assert_eq!(
+        int(&rig.var("nNcErrorId")),
+        0x4711,
+        "{ax}.{field}\n{}",
+        rig.tail()
+    );
     assert!(boolean(&rig.var("bError")));
     rig.steps(10);
     assert_eq!(rig.state(), 999, "the error must stay until acknowledged");
@@ -569,7 +657,10 @@ fn fails_and_recovers(
     rig.input("bAcknowledge", false);
     assert_eq!(rig.error_id(), 0, "{}", rig.tail());
     for (d, _) in rig.drives.clone() {
-        assert!(int(&rig.drive_field(&d, "nResets")) >= 1, "{d}: no MC_Reset");
+        assert!(
+            int(&rig.drive_field(&d, "nResets")) >= 1,
+            "{d}: no MC_Reset"
+        );
     }
     assert!(rig.all_drives("bCoupled", false) && rig.all_drives("bPowered", false));
     rig.starts();
@@ -591,7 +682,11 @@ fn main_starts_stops_and_restarts() {
     for (plan, prefix, nc_cam) in machines() {
         let mut rig = Rig::new(plan, prefix, nc_cam);
         with_cams += usize::from(rig.nc_cam);
-        eprintln!("{prefix} nc_cam {}: {} drives", rig.nc_cam, rig.drives.len());
+        eprintln!(
+            "{prefix} nc_cam {}: {} drives",
+            rig.nc_cam,
+            rig.drives.len()
+        );
         life_cycle(&mut rig);
     }
     assert!(with_cams >= 1, "no machine with NC cams");
@@ -612,11 +707,17 @@ fn main_couples_and_decouples_the_nc_cams() {
     rig.input("bStart", false);
     rig.run_until(3000, |r| r.state() == 0 || r.state() == 999);
     assert_eq!(rig.state(), 0, "{}", rig.tail());
-    assert!(in_order(&rig.visited(from - 1), &[100, 105, 110, 115, 120, 130, 0]));
+    assert!(in_order(
+        &rig.visited(from - 1),
+        &[100, 105, 110, 115, 120, 130, 0]
+    ));
     for c in rig.cams.clone() {
         assert!(!boolean(&rig.get(&format!("axCam{c}"), "bCoupled")), "{c}");
         // Decoupled before the drive's MC_GearOut started.
-        assert!(int(&rig.get(&format!("axCam{c}"), "nDecoupledAt")) > 0, "{c}");
+        assert!(
+            int(&rig.get(&format!("axCam{c}"), "nDecoupledAt")) > 0,
+            "{c}"
+        );
     }
 }
 
@@ -720,7 +821,11 @@ fn main_refuses_a_misaligned_drive() {
         .map(|(d, _)| d.clone())
         .collect();
     assert!(x.len() >= 2, "the gantry has two X drives");
-    rig.set(&format!("axDrive{}", x[1]), "NcToPlc.SetPos", Val::Real(100.01));
+    rig.set(
+        &format!("axDrive{}", x[1]),
+        "NcToPlc.SetPos",
+        Val::Real(100.01),
+    );
     rig.input("bStart", true);
     rig.run_until(2000, |r| r.state() == 999);
     assert_eq!(rig.error_id(), 36, "{}", rig.tail());
@@ -745,7 +850,10 @@ fn the_tcunit_suite_calls_each_block_once_per_cycle() {
     ] {
         let files = gantrycomp_tests::st_files(plan, prefix, twincat::Dialect::TwinCat);
         let suite = &files[&format!("FB_{prefix}Comp_Test")];
-        assert!(!suite.contains("FOR "), "{prefix}: a loop of block calls in one cycle");
+        assert!(
+            !suite.contains("FOR "),
+            "{prefix}: a loop of block calls in one cycle"
+        );
         let calls = |name: &str| {
             suite
                 .lines()
@@ -769,8 +877,7 @@ fn the_tcunit_suite_calls_each_block_once_per_cycle() {
             .and_then(|n| n.parse::<u32>().ok())
             .expect("the cycle count of test 0");
         let max = {
-            plan
-                .slaves
+            plan.slaves
                 .iter()
                 .flat_map(|s| {
                     gantrycomp::lower::test_positions(plan)

@@ -679,9 +679,9 @@ fn same_shape(a: &Val, b: &Val) -> bool {
                 && x.iter()
                     .all(|(k, p)| y.get(k).is_some_and(|q| same_shape(p, q)))
         }
-        (Val::Real(_), Val::Real(_)) | (Val::Int(_), Val::Int(_)) | (Val::Bool(_), Val::Bool(_)) => {
-            true
-        }
+        (Val::Real(_), Val::Real(_))
+        | (Val::Int(_), Val::Int(_))
+        | (Val::Bool(_), Val::Bool(_)) => true,
         _ => false,
     }
 }

@@ -72,10 +72,10 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     v.push(real("fDriveSpacing_mm", l.drive_spacing_mm));
     v.push(real("fCycleTime_s", l.cycle_time_s));
     if ir.dialect == super::super::decl::Dialect::TwinCat {
-        v.push(real("fNcTimeout_s", NC_TIMEOUT_S).note(
-            3,
-            "longest NC command or ramp of MAIN's life cycle",
-        ));
+        v.push(
+            real("fNcTimeout_s", NC_TIMEOUT_S)
+                .note(3, "longest NC command or ramp of MAIN's life cycle"),
+        );
         v.push(
             Var::new("nNcTimeoutCycles", UDINT)
                 .init(Value::Int((NC_TIMEOUT_S / l.cycle_time_s).ceil() as i64))

@@ -2,9 +2,7 @@
 //! positions, and the offsets the runtime's f64 engine gives there after
 //! the same number of cycles from the same initial state.
 
-use super::super::decl::{
-    Block, Bound, Declaration, Kind, Section, Type, Var, BOOL, DINT, LREAL, LWORD,
-};
+use super::super::decl::{Block, Bound, Declaration, Kind, Section, Type, Var, DINT, LREAL, LWORD};
 use super::super::identifiers::st_literal;
 use super::inputs::WithTerms;
 use super::StIr;

@@ -74,7 +74,12 @@ pub(super) fn error_codes(ir: &StIr) -> Declaration {
     if ir.dialect == super::super::decl::Dialect::TwinCat {
         // MAIN's life cycle (TwinCAT only: the IEC dialect has no MAIN).
         for (name, value, gap, text) in [
-            ("Power", 30, 11, "an MC_Power reported an error: see nNcErrorId"),
+            (
+                "Power",
+                30,
+                11,
+                "an MC_Power reported an error: see nNcErrorId",
+            ),
             (
                 "ExtSetPoint",
                 31,
@@ -88,7 +93,12 @@ pub(super) fn error_codes(ir: &StIr) -> Declaration {
                 "MC_GearInMultiMaster failed or was aborted, or a drive lost its coupling",
             ),
             ("GearOut", 33, 9, "MC_GearOut failed: see nNcErrorId"),
-            ("SetPosition", 34, 5, "MC_SetPosition failed: see nNcErrorId"),
+            (
+                "SetPosition",
+                34,
+                5,
+                "MC_SetPosition failed: see nNcErrorId",
+            ),
             (
                 "NotStandstill",
                 35,

@@ -17,9 +17,10 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
             10,
             "rising edge: power, couple and compensate; FALSE: offsets to 0, decouple, power off",
         ),
-        Var::new("bCompensate", BOOL)
-            .init(Value::Bool(true))
-            .note(4, "FALSE: the offsets ramp to 0, axes stay powered and coupled"),
+        Var::new("bCompensate", BOOL).init(Value::Bool(true)).note(
+            4,
+            "FALSE: the offsets ramp to 0, axes stay powered and coupled",
+        ),
         Var::new("bAcknowledge", BOOL).note(
             5,
             "rising edge: acknowledge; after an NC error MC_Reset of every axis, then shut down",
@@ -103,13 +104,7 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     v.push(Var::new("fbSupervision", Type::named(&n.fb_sup)));
     v.extend(
         [
-            "bPower",
-            "bReset",
-            "bExtOn",
-            "bExtOff",
-            "bSetPos",
-            "bGearOn",
-            "bGearOut",
+            "bPower", "bReset", "bExtOn", "bExtOff", "bSetPos", "bGearOn", "bGearOut",
         ]
         .map(|b| Var::new(b, BOOL)),
     );
