@@ -33,6 +33,7 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
              decouple",
         ));
     }
+    let inputs = std::mem::take(&mut v);
     v.push(Var::new("nState", INT).note(
         11,
         "0 off, 10 powering, 20 waiting for homing, 30/35 decoupling what an earlier run left, \
@@ -50,6 +51,7 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
         ),
     ));
     v.push(Var::new("nNcErrorId", UDINT).note(6, "ErrorID of the failing NC block"));
+    let outputs = std::mem::take(&mut v);
     for a in &ir.dir_axes {
         v.push(Var::new(format!("axVirtual{}", a.name), axis()).note(
             3,
@@ -161,6 +163,9 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
         ]
         .map(|f| Var::new(f, LREAL)),
     );
+    if ir.nc_cam {
+        v.push(Var::new("fSum_um", LREAL).note(3, "offset + cam axis"));
+    }
     for a in &ir.align_axes {
         v.push(
             Var::new(format!("fAlign{}_mm", a.name), LREAL)
@@ -193,5 +198,13 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     ));
     v.push(Var::new("aOldPos_mm", per_slave(ir)));
     v.extend(["fOffsetX1_um", "fOffsetX2_um"].map(|f| Var::new(f, LREAL)));
-    Declaration::new("MAIN", Kind::Program, vec![Block::new(Section::Local, v)])
+    Declaration::new(
+        "MAIN",
+        Kind::Program,
+        vec![
+            Block::new(Section::Input, inputs),
+            Block::new(Section::Output, outputs),
+            Block::new(Section::Local, v),
+        ],
+    )
 }
