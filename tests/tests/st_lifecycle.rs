@@ -895,3 +895,23 @@ fn the_tcunit_suite_calls_each_block_once_per_cycle() {
         );
     }
 }
+
+/// A compensation axis whose set position reads NaN: the feed does not
+/// start from it (no operation on it, which would stop the PLC), error 39,
+/// nothing coupled; acknowledge shuts down.
+#[test]
+fn main_refuses_a_non_finite_set_position() {
+    let (plan, prefix, nc_cam) = machines()[2];
+    let mut rig = Rig::new(plan, prefix, nc_cam);
+    let d = rig.drives[0].0.clone();
+    rig.set(&format!("axComp{d}"), "NcToPlc.SetPos", Val::Real(f64::NAN));
+    rig.input("bStart", true);
+    rig.run_until(500, |r| r.state() == 999);
+    assert_eq!(rig.error_id(), 39, "{}", rig.tail());
+    assert!(rig.all_drives("bCoupled", false));
+    assert_eq!(int(&rig.get(&format!("axComp{d}"), "nFeeds")), 0);
+    rig.input("bAcknowledge", true);
+    rig.input("bStart", false);
+    rig.run_until(500, |r| r.state() == 0);
+    assert_eq!(rig.error_id(), 0);
+}
