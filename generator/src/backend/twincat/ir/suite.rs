@@ -2,9 +2,7 @@
 //! positions, and the offsets the runtime's f64 engine gives there after
 //! the same number of cycles from the same initial state.
 
-use super::super::decl::{
-    Block, Bound, Declaration, Kind, Section, Type, Var, BOOL, DINT, LREAL, LWORD,
-};
+use super::super::decl::{Block, Bound, Declaration, Kind, Section, Type, Var, DINT, LREAL, LWORD};
 use super::super::identifiers::st_literal;
 use super::inputs::WithTerms;
 use super::StIr;
@@ -102,15 +100,14 @@ pub(super) fn declaration(ir: &StIr) -> Declaration {
     let comp = || Type::named(&ir.names.fb_comp);
     let vars = vec![
         Var::new("afbComp", per_vector(comp())),
-        Var::new("abRan", per_vector(BOOL)),
+        Var::new("anCycles", per_vector(DINT)).note(3, "cycles each test has run"),
         Var::new("fbNan", comp()),
         Var::new("fbInf", comp()),
-        Var::new("bRanNan", BOOL),
-        Var::new("bRanInf", BOOL),
+        Var::new("nNanCycles", DINT),
+        Var::new("nInfCycles", DINT),
         Var::new("fNan", LREAL),
         Var::new("fInf", LREAL),
         Var::new("pBits", Type::Pointer(Box::new(LWORD))),
-        Var::new("n", DINT),
     ];
     Declaration::new(
         &ir.names.fb_test,
