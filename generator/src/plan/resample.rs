@@ -36,10 +36,11 @@
 //! that chord and the bound above holds with `h` clipped to `[a, b]`.
 
 use super::bounds::derivative_bounds;
-use super::inverse::inverse_node;
+use super::inverse::{inverse_node, solve_inverse};
 use crate::analysis::poly::Poly;
 use crate::core::components::Component;
 use crate::core::error::PlanError;
+use std::sync::{Arc, Mutex};
 
 /// µm per mm, as a factor: lever arms in mm times angles in µrad give µm
 /// times 10⁻³, and an error in µm moves a position by 10⁻³ mm.
@@ -128,6 +129,27 @@ fn jet(shape: &Shape, x: f64, c: Component) -> Result<[f64; 3], PlanError> {
         }
         Shape::One => [1.0, 0.0, 0.0],
         Shape::Position => [x, 1.0, 0.0],
+    })
+}
+
+/// The value of a shape at `x`: the first element of [`jet`], without
+/// the derivatives (the values of a table, and the sampled maxima of what
+/// is left uncompensated, need only these).
+fn value(shape: &Shape, x: f64, c: Component) -> Result<f64, PlanError> {
+    Ok(match shape {
+        Shape::Held(p) => p.eval(x),
+        Shape::Extended(p) => p.eval_extended(x),
+        Shape::Inverse(p) => {
+            let q = x.clamp(p.lo_mm(), p.hi_mm());
+            (solve_inverse(p, q, c)? - q) * 1e3
+        }
+        Shape::SplitRest { own, other } => {
+            let d = (solve_inverse(own, x, c)? - x) * 1e3;
+            let p = x + K * d;
+            -d - 0.5 * (own.eval_extended(p) + other.eval_extended(p))
+        }
+        Shape::One => 1.0,
+        Shape::Position => x,
     })
 }
 
@@ -239,6 +261,15 @@ fn shape_bounds(shape: &Shape, a: f64, b: f64, c: Component) -> Result<Bounds, P
 }
 
 impl Piece {
+    /// Value at `x`.
+    fn value(&self, x: f64, c: Component) -> Result<f64, PlanError> {
+        let g = value(&self.shape, x, c)?;
+        Ok(match self.lever_mm {
+            None => self.coef * g,
+            Some(o) => self.coef * K * g * (o + x),
+        })
+    }
+
     /// Value, first and second derivative (envelope) at `x`.
     fn jet(&self, x: f64, c: Component) -> Result<[f64; 3], PlanError> {
         let [g, g1, g2] = jet(&self.shape, x, c)?;
@@ -326,7 +357,7 @@ impl Curve {
     pub fn eval(&self, x: f64, c: Component) -> Result<f64, PlanError> {
         let mut v = 0.0;
         for p in &self.pieces {
-            v += p.jet(x, c)?[0];
+            v += p.value(x, c)?;
         }
         Ok(v)
     }
@@ -546,6 +577,78 @@ pub fn resample(
     what: &str,
     c: Component,
 ) -> Result<Resampled, PlanError> {
+    Envelopes::default().resample(curves, a, b, rule, what, c)
+}
+
+/// The curve with the pieces of equal shape and lever summed, negated if
+/// its first coefficient is negative: the same `|f″|`, the same kink
+/// positions, and derivative bounds no larger (`|c₁ + c₂| ≤ |c₁| + |c₂|`),
+/// so its envelope serves the curve.
+fn canonical(f: &Curve) -> Curve {
+    let mut pieces: Vec<Piece> = Vec::with_capacity(f.pieces.len());
+    for p in &f.pieces {
+        match pieces
+            .iter_mut()
+            .find(|q| q.shape == p.shape && q.lever_mm == p.lever_mm)
+        {
+            Some(q) => q.coef += p.coef,
+            None => pieces.push(p.clone()),
+        }
+    }
+    if pieces.first().is_some_and(|p| p.coef < 0.0) {
+        for p in &mut pieces {
+            p.coef = -p.coef;
+        }
+    }
+    Curve { pieces }
+}
+
+/// The `|f″|` envelopes of the curves resampled so far, by canonical curve
+/// and range: a curve that several tables hold (a drive's correction in
+/// several controllers' tables, its negative, the mean of two equal
+/// directions, both columns of a table whose directions agree) is sampled
+/// once. Sampling is most of the cost of a resampling.
+#[derive(Default)]
+pub struct Envelopes {
+    done: Mutex<Vec<(Curve, f64, f64, Arc<Local>)>>,
+}
+
+impl Envelopes {
+    /// The envelope of `f` over `[a, b]`, sampled on first use.
+    fn local(&self, f: &Curve, a: f64, b: f64, c: Component) -> Result<Arc<Local>, PlanError> {
+        let key = canonical(f);
+        let mut done = self.done.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(e) = done.iter().find(|e| e.1 == a && e.2 == b && e.0 == key) {
+            return Ok(Arc::clone(&e.3));
+        }
+        let l = Arc::new(Local::new(&key, a, b, c)?);
+        done.push((key, a, b, Arc::clone(&l)));
+        Ok(l)
+    }
+
+    /// [`resample`], with the envelopes sampled before reused.
+    pub fn resample(
+        &self,
+        curves: &[&Curve],
+        a: f64,
+        b: f64,
+        rule: GridRule,
+        what: &str,
+        c: Component,
+    ) -> Result<Resampled, PlanError> {
+        resample_with(self, curves, a, b, rule, what, c)
+    }
+}
+
+fn resample_with(
+    env: &Envelopes,
+    curves: &[&Curve],
+    a: f64,
+    b: f64,
+    rule: GridRule,
+    what: &str,
+    c: Component,
+) -> Result<Resampled, PlanError> {
     let fail = |message: String| PlanError::Resample {
         what: what.to_string(),
         message,
@@ -555,10 +658,17 @@ pub fn resample(
     }
     let locals = curves
         .iter()
-        .map(|f| Local::new(f, a, b, c))
+        .map(|f| env.local(f, a, b, c))
         .collect::<Result<Vec<_>, _>>()?;
+    // Curves with one envelope (equal directions) bound the grid once.
+    let mut distinct: Vec<Arc<Local>> = Vec::with_capacity(locals.len());
+    for l in &locals {
+        if !distinct.iter().any(|d| Arc::ptr_eq(d, l)) {
+            distinct.push(Arc::clone(l));
+        }
+    }
     let interval = |u: f64, v: f64| -> f64 {
-        locals
+        distinct
             .iter()
             .map(|l| l.interval(u.max(a), v.min(b)))
             .fold(0.0, f64::max)
@@ -597,7 +707,7 @@ pub fn resample(
                     cuts.len()
                 )));
             }
-            let nodes = free_grid(&cuts, max_points - 1, &interval);
+            let nodes = free_grid(&cuts, max_points - 1, &distinct, &interval);
             (round_nodes(&nodes, quantum_mm, a, b).map_err(fail)?, false)
         }
     };
@@ -641,40 +751,130 @@ fn equidistant_grid(a: f64, b: f64, n: usize, quantum_mm: Option<f64>) -> Vec<f6
     }
 }
 
+/// One local's state in [`reach`].
+struct Walk<'s> {
+    seg: &'s Segment,
+    /// The cell the walk is in: `v ∈ (a + (k − 1)·step, a + k·step]`.
+    k: i64,
+    /// Largest sample from one before `x` to one past the cell.
+    max: f64,
+    /// Half a step times the local's `max|f‴|`.
+    slack: f64,
+}
+
+/// The largest `v ≤ end` such that every local's interval bound on
+/// `[x, v]` is at most `eps` (`[x, end]` inside one segment between the
+/// cuts, so no kink lies inside and each local's bound is `h²/8·M(v)`):
+/// `M(v)` is constant while `v` stays in one cell between two samples (the
+/// envelope's range grows by one sample per cell), so the walk goes cell by
+/// cell and solves `h²/8·M = eps` in the cell where the bound reaches `eps`.
+/// Each step costs one sample per local instead of a bisection of ~40
+/// interval bounds. The cells are those [`Segment::max`] uses up to the
+/// rounding of a cell's end, which the caller's check with the exact
+/// interval bound settles.
+/// `walks` is scratch space (one walk per local).
+fn reach<'s>(locals: &'s [Arc<Local>], x: f64, end: f64, eps: f64, walks: &mut Vec<Walk<'s>>) -> f64 {
+    walks.clear();
+    for l in locals {
+        let Some(seg) = l
+            .segments
+            .iter()
+            .find(|s| s.a <= x && x < s.b)
+            .or(l.segments.last())
+        else {
+            continue;
+        };
+        let base = &seg.levels[0];
+        let n = base.len() as i64;
+        let j = ((x - seg.a) / seg.step).floor() as i64;
+        let lo = (j - 1).clamp(0, n - 1) as usize;
+        let hi = (j + 2).clamp(0, n - 1) as usize;
+        let max = base[lo..=hi.max(lo)].iter().copied().fold(0.0, f64::max);
+        walks.push(Walk {
+            seg,
+            k: j + 1,
+            max,
+            slack: 0.5 * seg.step * l.m3,
+        });
+    }
+    let mut start = x;
+    loop {
+        let cell_end = walks
+            .iter()
+            .map(|w| w.seg.a + w.k as f64 * w.seg.step)
+            .fold(end, f64::min);
+        let m = walks
+            .iter()
+            .map(|w| w.max + w.slack)
+            .fold(0.0, f64::max)
+            * (1.0 + 1e-12);
+        // 10⁻¹² below the root, so that the rounding of h²/8·M stays ≤ eps.
+        let h = if m > 0.0 {
+            (8.0 * eps / m).sqrt() * (1.0 - 1e-12)
+        } else {
+            f64::INFINITY
+        };
+        if x + h < cell_end {
+            return (x + h).max(start);
+        }
+        if cell_end >= end {
+            return end;
+        }
+        for w in walks.iter_mut() {
+            if w.seg.a + w.k as f64 * w.seg.step <= cell_end {
+                w.k += 1;
+                let base = &w.seg.levels[0];
+                let i = (w.k + 1).clamp(0, base.len() as i64 - 1) as usize;
+                w.max = w.max.max(base[i]);
+            }
+        }
+        start = cell_end;
+    }
+}
+
 /// The greedy cover of each segment between consecutive `cuts` with
 /// intervals of bound ≤ `eps`: the nodes, or `None` once more than
-/// `max_intervals` intervals are needed.
+/// `max_intervals` intervals are needed. Every interval's bound
+/// (`interval`) is at most `eps`.
 fn greedy(
     cuts: &[f64],
     eps: f64,
     max_intervals: usize,
+    locals: &[Arc<Local>],
     interval: &dyn Fn(f64, f64) -> f64,
 ) -> Option<Vec<f64>> {
     let mut nodes = vec![cuts[0]];
+    let mut walks = Vec::with_capacity(locals.len());
     for w in cuts.windows(2) {
         let (mut x, end) = (w[0], w[1]);
         loop {
             if nodes.len() > max_intervals {
                 return None;
             }
-            if interval(x, end) <= eps {
+            // Largest v with interval(x, v) ≤ eps (monotone in v): walked,
+            // and bisected below the walk's answer in the rare case that
+            // the rounding of a cell's end put it one sample too far.
+            let mut v = reach(locals, x, end, eps, &mut walks);
+            if !(interval(x, v) <= eps) {
+                let (mut lo, mut hi) = (0.0, v - x);
+                for _ in 0..42 {
+                    let mid = 0.5 * (lo + hi);
+                    if interval(x, x + mid) <= eps {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                v = x + lo;
+            }
+            if v >= end {
                 nodes.push(end);
                 break;
             }
-            // Largest h with interval(x, x + h) ≤ eps (monotone in h).
-            let (mut lo, mut hi) = (0.0, end - x);
-            for _ in 0..42 {
-                let mid = 0.5 * (lo + hi);
-                if interval(x, x + mid) <= eps {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
-            if lo <= (end - x) * 1e-11 {
+            if v - x <= (end - x) * 1e-11 {
                 return None;
             }
-            x += lo;
+            x = v;
             nodes.push(x);
         }
     }
@@ -682,10 +882,19 @@ fn greedy(
 }
 
 /// The free grid with at most `max_intervals` intervals whose largest
-/// interval bound is least, to 0.1 % (geometric bisection on the bound:
-/// the least bound lies between 10⁻¹² times that of one interval per
-/// segment and that).
-fn free_grid(cuts: &[f64], max_intervals: usize, interval: &dyn Fn(f64, f64) -> f64) -> Vec<f64> {
+/// interval bound is least, to 0.01 %: bisection on the bound `ε` between
+/// an infeasible and a feasible one (the least bound lies between 10⁻¹²
+/// times that of one interval per segment and that), the bracket first
+/// narrowed by the estimate that an interval's bound grows as its length
+/// squared, so that a cover of `n` intervals for `ε` suggests `ε·(n/m)²`
+/// for `m` intervals (`m` one more than allowed when the cover fits, so
+/// that the next guess falls on the other side).
+fn free_grid(
+    cuts: &[f64],
+    max_intervals: usize,
+    locals: &[Arc<Local>],
+    interval: &dyn Fn(f64, f64) -> f64,
+) -> Vec<f64> {
     let mut hi = cuts
         .windows(2)
         .map(|w| interval(w[0], w[1]))
@@ -695,12 +904,46 @@ fn free_grid(cuts: &[f64], max_intervals: usize, interval: &dyn Fn(f64, f64) -> 
         return best;
     }
     let mut lo = hi * 1e-12;
-    if let Some(nodes) = greedy(cuts, lo, max_intervals, interval) {
+    if let Some(nodes) = greedy(cuts, lo, max_intervals, locals, interval) {
         return nodes;
     }
-    while hi > lo * 1.001 {
+    // Each segment cut into max_intervals equal pieces meets hi / N², so
+    // a cover for it needs at most that many intervals per segment.
+    let n_max = max_intervals as f64;
+    let cap = max_intervals * cuts.len();
+    let mut guess = (hi / (n_max * n_max)).clamp(lo, hi);
+    for _ in 0..6 {
+        if !(guess > lo && guess < hi) {
+            break;
+        }
+        let g = greedy(cuts, guess, cap, locals, interval);
+        match g {
+            Some(nodes) => {
+                let n = (nodes.len() - 1) as f64;
+                if nodes.len() - 1 <= max_intervals {
+                    hi = guess;
+                    best = nodes;
+                } else {
+                    lo = guess;
+                }
+                // Aim at the other side of the bracket: the ε where a
+                // cover needs one interval more (feasible now) or just
+                // N (infeasible now).
+                let target = if n <= n_max { n_max + 1.0 } else { n_max };
+                guess *= (n / target).powi(2);
+            }
+            None => {
+                lo = guess;
+                guess = (lo * hi).sqrt();
+            }
+        }
+        if hi <= lo * 1.0001 {
+            break;
+        }
+    }
+    while hi > lo * 1.0001 {
         let mid = (lo * hi).sqrt();
-        match greedy(cuts, mid, max_intervals, interval) {
+        match greedy(cuts, mid, max_intervals, locals, interval) {
             Some(nodes) => {
                 hi = mid;
                 best = nodes;

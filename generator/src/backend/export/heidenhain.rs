@@ -12,12 +12,12 @@ use super::facts::heidenhain as f;
 use super::parts::{stroke, SlaveParts};
 use super::{
     fixed, half_lsb_um, left_direction, left_products, mean, Built, Controller, DriveReport,
-    Report, TableReport,
+    Report, Split, TableReport,
 };
 use crate::backend::{OutputFile, RenderContext};
 use crate::core::components::{Axis, Component};
 use crate::core::error::Result;
-use crate::plan::resample::{resample, Curve, GridRule, Resampled};
+use crate::plan::resample::{Curve, GridRule, Resampled};
 use std::fmt::Write as _;
 
 /// The Heidenhain export.
@@ -65,7 +65,8 @@ impl Controller for Heidenhain {
         "heidenhain"
     }
 
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built> {
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
+        let parts = &split.slaves;
         let rounding = half_lsb_um(f::VALUE_DECIMALS);
         let (mut files, mut tables) = (Vec::new(), Vec::new());
         // Per drive: the bound of its columns and its plan bound.
@@ -82,7 +83,7 @@ impl Controller for Heidenhain {
             }
             let file = format!("{}.COM", key(input));
             let curves: Vec<&Curve> = cols.iter().map(|c| &c.curve).collect();
-            let r = resample(
+            let r = split.resample(
                 &curves,
                 0.0,
                 stroke(ctx.machine, a),

@@ -8,14 +8,14 @@
 //! another axis is listed as uncompensated.
 
 use super::facts::linuxcnc as f;
-use super::parts::{stroke, SlaveParts};
+use super::parts::stroke;
 use super::{
     fixed, half_lsb_um, left_group, left_products, um_as_mm, Built, Controller, DriveReport,
-    Report, TableReport,
+    Report, Split, TableReport,
 };
 use crate::backend::{OutputFile, RenderContext};
 use crate::core::error::Result;
-use crate::plan::resample::{resample, GridRule};
+use crate::plan::resample::GridRule;
 use std::fmt::Write as _;
 
 /// The LinuxCNC export.
@@ -32,7 +32,8 @@ impl Controller for LinuxCnc {
         "linuxcnc"
     }
 
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built> {
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
+        let parts = &split.slaves;
         let (mut files, mut tables, mut drives) = (Vec::new(), Vec::new(), Vec::new());
         let mut ini = String::from(
             "# gantrycomp: screw compensation of the gantry's joints (mm, COMP_FILE_TYPE 1).\n\
@@ -46,7 +47,7 @@ impl Controller for LinuxCnc {
             let mut left = Vec::new();
             if let Some((curves, directional, plan_bound, comps)) = s.own_axis() {
                 let c = comps[0];
-                let r = resample(
+                let r = split.resample(
                     &[&curves[0], &curves[1]],
                     0.0,
                     stroke(ctx.machine, s.axis),
@@ -100,11 +101,7 @@ impl Controller for LinuxCnc {
             }
             for (a, g) in &s.groups {
                 if *a != s.axis {
-                    left.push(left_group(
-                        g,
-                        ctx.machine,
-                        "a comp file holds its own joint only",
-                    )?);
+                    left.push(left_group(g, "a comp file holds its own joint only"));
                 }
             }
             left.extend(left_products(ctx, s));

@@ -23,9 +23,13 @@ use super::{OutputFile, RenderContext};
 use crate::core::components::Component;
 use crate::core::error::{Error, Result};
 use crate::core::machine::Machine;
+use crate::model::ErrorModel;
+use crate::plan::resample::{Curve, Envelopes, GridRule, Resampled};
+use crate::plan::CompensationPlan;
 use facts::Fact;
 use parts::SlaveParts;
 use std::fmt::Write as _;
+use std::sync::{Arc, Mutex};
 
 /// The controller names, in the order they are rendered.
 pub const CONTROLLERS: [&str; 6] = [
@@ -141,6 +145,7 @@ pub struct Report {
 }
 
 /// A controller's files and report.
+#[derive(Debug, Clone)]
 pub struct Built {
     /// Files, relative to the controller's folder (the README is added).
     pub files: Vec<OutputFile>,
@@ -153,12 +158,87 @@ pub struct Built {
     pub facts: &'static [Fact],
 }
 
+/// The plan split by what controller tables hold, and the curve envelopes
+/// that every controller's resampling shares (a drive's correction is
+/// resampled by most controllers; it is sampled once).
+pub struct Split {
+    /// Every slave of the plan, split.
+    pub slaves: Vec<SlaveParts>,
+    envelopes: Envelopes,
+}
+
+impl Split {
+    /// The split of the context's plan.
+    pub fn new(ctx: &RenderContext<'_>) -> Result<Split> {
+        Ok(Split {
+            slaves: parts::split(ctx.plan, ctx.model, ctx.machine)?,
+            envelopes: Envelopes::default(),
+        })
+    }
+
+    /// [`crate::plan::resample::resample`] with the shared envelopes.
+    pub fn resample(
+        &self,
+        curves: &[&Curve],
+        a: f64,
+        b: f64,
+        rule: GridRule,
+        what: &str,
+        c: Component,
+    ) -> Result<Resampled> {
+        Ok(self.envelopes.resample(curves, a, b, rule, what, c)?)
+    }
+}
+
 /// A controller export.
 pub trait Controller: Sync {
     /// Name, as in `[export] controllers`.
     fn name(&self) -> &'static str;
     /// Files and report from the split plan.
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built>;
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built>;
+}
+
+/// The exports of the last plan exported: `generate` renders every
+/// controller's files and then asks for their reports, and the two Siemens
+/// parts come from one computation, so each export is built once per plan.
+/// The key is the plan, model and machine themselves (compared by value),
+/// so a different input never sees another's tables.
+struct Memo {
+    plan: CompensationPlan,
+    model: ErrorModel,
+    machine: Machine,
+    split: Arc<Split>,
+    built: Vec<(&'static str, Arc<Built>)>,
+}
+
+static MEMO: Mutex<Option<Memo>> = Mutex::new(None);
+
+/// Controller `c`'s export of the context's plan, built on first use.
+fn built(ctx: &RenderContext<'_>, c: &dyn Controller) -> Result<Arc<Built>> {
+    let mut memo = MEMO.lock().unwrap_or_else(|e| e.into_inner());
+    let m = match memo.take() {
+        Some(m) if m.plan == *ctx.plan && m.model == *ctx.model && m.machine == *ctx.machine => {
+            memo.insert(m)
+        }
+        _ => memo.insert(Memo {
+            plan: ctx.plan.clone(),
+            model: ctx.model.clone(),
+            machine: ctx.machine.clone(),
+            split: Arc::new(Split::new(ctx)?),
+            built: Vec::new(),
+        }),
+    };
+    if let Some((_, b)) = m.built.iter().find(|(n, _)| *n == c.name()) {
+        return Ok(Arc::clone(b));
+    }
+    let b = Arc::new(c.build(ctx, &m.split)?);
+    m.built.push((c.name(), Arc::clone(&b)));
+    Ok(b)
+}
+
+/// Forget the memo of the last export (for timing the exports cold).
+pub fn forget_memo() {
+    *MEMO.lock().unwrap_or_else(|e| e.into_inner()) = None;
 }
 
 /// Every controller export.
@@ -178,12 +258,11 @@ fn render_controller(c: &dyn Controller, ctx: &RenderContext<'_>) -> Result<Vec<
     if !selected(ctx.machine, c.name()) {
         return Ok(Vec::new());
     }
-    let parts = parts::split(ctx.plan, ctx.model, ctx.machine)?;
-    let built = c.build(ctx, &parts)?;
+    let built = built(ctx, c)?;
     let mut files: Vec<OutputFile> = built
         .files
-        .into_iter()
-        .map(|f| OutputFile::new(format!("{}/{}", c.name(), f.path), f.bytes))
+        .iter()
+        .map(|f| OutputFile::new(format!("{}/{}", c.name(), f.path), f.bytes.clone()))
         .collect();
     files.push(OutputFile::new(
         format!("{}/README.md", c.name()),
@@ -195,10 +274,9 @@ fn render_controller(c: &dyn Controller, ctx: &RenderContext<'_>) -> Result<Vec<
 /// The reports of the controllers the machine selects.
 pub fn reports(ctx: &RenderContext<'_>) -> Result<Vec<Report>> {
     let mut out = Vec::new();
-    let parts = parts::split(ctx.plan, ctx.model, ctx.machine)?;
     for c in controllers() {
         if selected(ctx.machine, c.name()) {
-            out.push(c.build(ctx, &parts)?.report);
+            out.push(built(ctx, c)?.report.clone());
         }
     }
     Ok(out)
@@ -343,19 +421,14 @@ pub fn at_q(q: [f64; 3]) -> String {
 }
 
 /// The group's whole correction, left uncompensated.
-pub fn left_group(g: &parts::Group, machine: &Machine, why: &str) -> Result<Leftover> {
-    let c = g.components.first().copied().unwrap_or(Component::EXX1);
-    let (worst, x) = parts::sampled_max(
-        &[&g.correction[0], &g.correction[1]],
-        parts::stroke(machine, g.axis),
-        c,
-    )?;
-    Ok(Leftover {
+pub fn left_group(g: &parts::Group, why: &str) -> Leftover {
+    let (worst, x) = g.worst;
+    Leftover {
         what: format!("function of {} ({why})", g.axis),
         components: g.components.clone(),
         worst_um: worst,
         at: format!("{} {:.0} mm", g.axis, x),
-    })
+    }
 }
 
 /// Half the difference of the two directions of `curves` over the stroke

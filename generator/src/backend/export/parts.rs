@@ -53,6 +53,10 @@ pub struct Group {
     pub components: Vec<Component>,
     /// Bound of |plan's tables − exact curves| of these terms, µm.
     pub plan_bound_um: f64,
+    /// The largest |correction| of both directions over the axis's stroke
+    /// (sampled, see [`sampled_max`]), µm, and where, mm: what a controller
+    /// that cannot hold the group leaves.
+    pub worst: (f64, f64),
 }
 
 /// A term of two axis positions (an angle table times a lever along
@@ -214,6 +218,14 @@ pub fn split(
                 Source::Periodic { .. } | Source::Table2d { .. } | Source::TimeTable { .. } => {}
             }
         }
+        for (a, g) in parts.groups.iter_mut() {
+            let c = g.components.first().copied().unwrap_or(Component::EXX1);
+            g.worst = sampled_max(
+                &[&g.correction[0], &g.correction[1]],
+                stroke(machine, *a),
+                c,
+            )?;
+        }
         out.push(parts);
     }
     Ok(out)
@@ -236,6 +248,7 @@ fn add_to_group(
         directional: false,
         components: Vec::new(),
         plan_bound_um: 0.0,
+        worst: (0.0, 0.0),
     });
     for (curve, piece) in g.correction.iter_mut().zip(pieces) {
         curve.pieces.push(piece);

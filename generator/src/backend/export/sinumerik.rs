@@ -18,13 +18,13 @@
 use super::facts::sinumerik as f;
 use super::parts::{stroke, Own, SlaveParts};
 use super::{
-    fixed, half_lsb_um, left_products, um_as_mm, Built, Controller, DriveReport, Report,
+    fixed, half_lsb_um, left_products, um_as_mm, Built, Controller, DriveReport, Report, Split,
     TableReport,
 };
 use crate::backend::{OutputFile, RenderContext};
 use crate::core::components::{Axis, Component};
 use crate::core::error::Result;
-use crate::plan::resample::{resample, Curve, GridRule, Piece, Resampled, Shape};
+use crate::plan::resample::{Curve, GridRule, Piece, Resampled, Shape};
 use std::fmt::Write as _;
 
 /// The LEC part of the Siemens export.
@@ -65,6 +65,7 @@ struct Grid {
 }
 
 fn grid(
+    split: &Split,
     curves: &[&Curve],
     a: f64,
     b: f64,
@@ -72,7 +73,7 @@ fn grid(
     what: &str,
     c: Component,
 ) -> Result<Grid> {
-    let r = resample(
+    let r = split.resample(
         curves,
         a,
         b,
@@ -121,7 +122,8 @@ fn pos(v: f64) -> String {
 /// (µm).
 type LecOf = (String, f64, f64, f64);
 
-fn plan(ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Siemens> {
+fn plan(ctx: &RenderContext<'_>, split: &Split) -> Result<Siemens> {
+    let parts = &split.slaves;
     let rounding = half_lsb_um(f::VALUE_DECIMALS);
     let mut lec = lec_header(ctx);
     let mut cecs: Vec<Cec> = Vec::new();
@@ -134,16 +136,16 @@ fn plan(ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Siemens> {
         let mut plan_bound = 0.0;
         if let Some(own) = &s.own {
             plan_bound += own.plan_bound_um;
-            let (table, k) = lec_table(s, own, ax, s_len, rounding, &mut lec)?;
+            let (table, k) = lec_table(split, s, own, ax, s_len, rounding, &mut lec)?;
             let eps = table.bound_um;
             lec_tables.push(table);
             lec_of.push((s.name.clone(), eps, k, plan_bound));
             // The direction rest, and the terms of the drive's own axis.
             if own.directional {
-                direction_cecs(s, own, ax, s_len, &mut cecs)?;
+                direction_cecs(split, s, own, ax, s_len, &mut cecs)?;
             }
         }
-        group_cecs(ctx, s, ax, &mut plan_bound, &mut cecs)?;
+        group_cecs(ctx, split, s, ax, &mut plan_bound, &mut cecs)?;
         if s.own.is_none() {
             lec_of.push((s.name.clone(), 0.0, 0.0, plan_bound));
         } else if let Some(l) = lec_of.iter_mut().find(|l| l.0 == s.name) {
@@ -200,6 +202,7 @@ fn lec_error(own: &Own) -> Curve {
 /// Write the LEC table of drive `s` (general axis name `ax`, stroke `s_len`
 /// mm) to `lec` and return its report and `k = max|ē′|·10⁻³` over the table.
 fn lec_table(
+    split: &Split,
     s: &SlaveParts,
     own: &Own,
     ax: &str,
@@ -216,7 +219,7 @@ fn lec_table(
     let error = lec_error(own);
     let (a, b) = (-reach, s_len + reach);
     let what = format!("LEC table of {}", s.name);
-    let g = grid(&[&error], a, b, f::LEC_MAX_POINTS, &what, own.component)?;
+    let g = grid(split, &[&error], a, b, f::LEC_MAX_POINTS, &what, own.component)?;
     let k = K * error.bounds(a, b, own.component)?.m[1];
     let n = g.r.positions_mm.len();
     let _ = writeln!(lec, "; drive {} ({}), {n} points", s.name, own.component);
@@ -260,6 +263,7 @@ fn lec_table(
 /// direction the rest of its error beyond the LEC mean, plus the negated
 /// terms of its own axis (which therefore get no table of their own).
 fn direction_cecs(
+    split: &Split,
     s: &SlaveParts,
     own: &Own,
     ax: &'static str,
@@ -288,6 +292,7 @@ fn direction_cecs(
     }
     let what = format!("CEC direction tables of {}", s.name);
     let g = grid(
+        split,
         &[&curves[0], &curves[1]],
         0.0,
         s_len,
@@ -313,6 +318,7 @@ fn direction_cecs(
 /// its axis; adds every group's plan bound (µm) to `plan_bound`.
 fn group_cecs(
     ctx: &RenderContext<'_>,
+    split: &Split,
     s: &SlaveParts,
     ax: &'static str,
     plan_bound: &mut f64,
@@ -338,6 +344,7 @@ fn group_cecs(
         let c = g.components[0];
         if g.directional {
             let gr = grid(
+                split,
                 &[&curves[0], &curves[1]],
                 0.0,
                 stroke(ctx.machine, *a),
@@ -357,6 +364,7 @@ fn group_cecs(
             }
         } else {
             let gr = grid(
+                split,
                 &[&curves[0]],
                 0.0,
                 stroke(ctx.machine, *a),
@@ -486,8 +494,8 @@ impl Controller for SinumerikLec {
         "sinumerik-lec"
     }
 
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built> {
-        let s = plan(ctx, parts)?;
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
+        let s = plan(ctx, split)?;
         Ok(Built {
             files: vec![OutputFile::new("AX_EEC.INI", s.lec)],
             report: Report {
@@ -506,8 +514,8 @@ impl Controller for SinumerikCec {
         "sinumerik-cec"
     }
 
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built> {
-        let s = plan(ctx, parts)?;
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
+        let s = plan(ctx, split)?;
         Ok(Built {
             files: vec![OutputFile::new("NC_CEC.INI", s.cec)],
             report: Report {

@@ -8,15 +8,15 @@
 //! the lists hold the negative of the plan's corrections.
 
 use super::facts::tf5200 as f;
-use super::parts::{sampled_max, stroke, Group, SlaveParts};
+use super::parts::{stroke, Group, SlaveParts};
 use super::{
     left_direction, left_group, left_products, mean, Built, Controller, DriveReport, Leftover,
-    Report, TableReport,
+    Report, Split, TableReport,
 };
 use crate::backend::{OutputFile, RenderContext};
 use crate::core::components::Axis;
 use crate::core::error::Result;
-use crate::plan::resample::{resample, GridRule};
+use crate::plan::resample::GridRule;
 use std::fmt::Write as _;
 
 /// The TF5200 export.
@@ -52,7 +52,8 @@ impl Controller for Tf5200 {
         "tf5200"
     }
 
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built> {
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
+        let parts = &split.slaves;
         // Half a unit: 0.05 µm.
         let rounding = 0.5 * f::UNIT_MM * 1e3;
         let (mut files, mut tables, mut drives) = (Vec::new(), Vec::new(), Vec::new());
@@ -60,7 +61,7 @@ impl Controller for Tf5200 {
         let mut lists = 0;
         for s in parts {
             let (nr, _) = axis(&s.name);
-            let mut list = AxisList::new(ctx, s);
+            let mut list = AxisList::new(ctx, split, s);
             list.ssfk(ctx, rounding, &mut tables)?;
             list.crosscomp(ctx, rounding, &mut tables)?;
             list.left.extend(left_products(ctx, s));
@@ -100,6 +101,7 @@ impl Controller for Tf5200 {
 /// One drive's axis compensation list while it is written: its file and
 /// text, and what the drive's report says of it.
 struct AxisList<'a> {
+    split: &'a Split,
     s: &'a SlaveParts,
     /// `achskw<n>.lis`.
     file: String,
@@ -113,7 +115,7 @@ struct AxisList<'a> {
 
 impl<'a> AxisList<'a> {
     /// The list of drive `s` with its head (`kopf`) and no table yet.
-    fn new(ctx: &RenderContext<'_>, s: &'a SlaveParts) -> Self {
+    fn new(ctx: &RenderContext<'_>, split: &'a Split, s: &'a SlaveParts) -> Self {
         let (nr, name) = axis(&s.name);
         let file = format!("achskw{nr}.lis");
         let text = format!(
@@ -123,6 +125,7 @@ impl<'a> AxisList<'a> {
             s.name
         );
         AxisList {
+            split,
             s,
             file,
             text,
@@ -146,7 +149,7 @@ impl<'a> AxisList<'a> {
             return Ok(());
         };
         let c = comps[0];
-        let r = resample(
+        let r = self.split.resample(
             &[&curves[0], &curves[1]],
             0.0,
             stroke(ctx.machine, s.axis),
@@ -212,17 +215,13 @@ impl<'a> AxisList<'a> {
         tables: &mut Vec<TableReport>,
     ) -> Result<()> {
         let s = self.s;
-        let best = cross_master(ctx, s)?;
+        let best = cross_master(s);
         for (a, g) in &s.groups {
             if *a == s.axis {
                 continue;
             }
             if best != Some(*a) {
-                self.left.push(left_group(
-                    g,
-                    ctx.machine,
-                    "one cross-compensation master per axis",
-                )?);
+                self.left.push(left_group(g, "one cross-compensation master per axis"));
                 continue;
             }
             self.cross_table(ctx, *a, g, rounding, tables)?;
@@ -243,7 +242,7 @@ impl<'a> AxisList<'a> {
         let s = self.s;
         let target = mean(&g.correction);
         let what = format!("cross compensation of {} from {a}", s.name);
-        let r = resample(
+        let r = self.split.resample(
             &[&target],
             0.0,
             stroke(ctx.machine, a),
@@ -309,22 +308,17 @@ impl<'a> AxisList<'a> {
 /// The master axis of the drive's cross compensation: of the groups of
 /// other axes, the one with the largest sampled |correction| (the first on
 /// a tie).
-fn cross_master(ctx: &RenderContext<'_>, s: &SlaveParts) -> Result<Option<Axis>> {
+fn cross_master(s: &SlaveParts) -> Option<Axis> {
     let mut best: Option<(Axis, f64)> = None;
     for (a, g) in &s.groups {
         if *a == s.axis {
             continue;
         }
-        let (w, _) = sampled_max(
-            &[&g.correction[0], &g.correction[1]],
-            stroke(ctx.machine, *a),
-            g.components[0],
-        )?;
-        if best.is_none_or(|b| w > b.1) {
-            best = Some((*a, w));
+        if best.is_none_or(|b| g.worst.0 > b.1) {
+            best = Some((*a, g.worst.0));
         }
     }
-    Ok(best.map(|b| b.0))
+    best.map(|b| b.0)
 }
 
 const INTRO: &str = "\

@@ -8,16 +8,16 @@
 //! X drives are two NC axes with their own tables.
 
 use super::facts::twincat_nc as f;
-use super::parts::{stroke, SlaveParts};
+use super::parts::stroke;
 use super::{
     left_direction, left_group, left_products, mean, Built, Controller, DriveReport, Report,
-    TableReport,
+    Split, TableReport,
 };
 use crate::backend::twincat::identifiers::st_literal;
 use crate::backend::{OutputFile, RenderContext};
 use crate::core::components::Component;
 use crate::core::error::Result;
-use crate::plan::resample::{resample, GridRule, Resampled};
+use crate::plan::resample::{GridRule, Resampled};
 use std::fmt::Write as _;
 
 /// The TwinCAT NC export.
@@ -31,7 +31,8 @@ impl Controller for TwinCatNc {
         "twincat-nc"
     }
 
-    fn build(&self, ctx: &RenderContext<'_>, parts: &[SlaveParts]) -> Result<Built> {
+    fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
+        let parts = &split.slaves;
         let p = &ctx.machine.plc.prefix;
         let (mut tables, mut drives) = (Vec::new(), Vec::new());
         let mut st = StText::default();
@@ -43,7 +44,7 @@ impl Controller for TwinCatNc {
                 let target = mean(&curves);
                 let len = stroke(ctx.machine, s.axis);
                 let name = format!("a{}", s.name);
-                let r = resample(
+                let r = split.resample(
                     &[&target],
                     0.0,
                     len,
@@ -79,11 +80,7 @@ impl Controller for TwinCatNc {
             }
             for (a, g) in &s.groups {
                 if *a != s.axis {
-                    left.push(left_group(
-                        g,
-                        ctx.machine,
-                        "the FB holds its own axis only",
-                    )?);
+                    left.push(left_group(g, "the FB holds its own axis only"));
                 }
             }
             left.extend(left_products(ctx, s));
