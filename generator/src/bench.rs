@@ -312,13 +312,24 @@ pub fn run(measured_csv: &[u8], machine: &Machine) -> Result<Vec<Figure>> {
     let plan = build_plan(&model, machine)?;
     let mut every = machine.clone();
     every.export.controllers = vec!["all".into()];
+    // What generate spends on the controller exports: every export's files
+    // and then their reports (built once per plan, so the reports come
+    // from the memo), timed cold (the memo forgotten before each run).
+    let exports: Vec<&dyn backend::Backend> = backend::all()
+        .iter()
+        .copied()
+        .filter(|b| backend::export::CONTROLLERS.contains(&b.name()))
+        .collect();
     out.push(Figure {
-        name: "built-in machine: the tables of every controller export".into(),
-        ns_per_op: median_ns(1, 3, |n| {
+        name: "built-in machine: every controller export (files and reports, cold)".into(),
+        ns_per_op: median_ns(1, 5, |n| {
             for _ in 0..n {
-                let reports = RenderContext::new(&model, &plan, &every, &templates)
-                    .and_then(|ctx| backend::export::reports(&ctx));
-                black_box(reports.is_ok());
+                backend::export::forget_memo();
+                let done = RenderContext::new(&model, &plan, &every, &templates).and_then(|ctx| {
+                    backend::render_all(&ctx, &exports)?;
+                    backend::export::reports(&ctx)
+                });
+                black_box(done.is_ok());
             }
         }),
     });

@@ -302,6 +302,21 @@ fn linuxcnc_reproduces_the_plan() {
             assert_eq!(c.entries, f[file].lines().count(), "{}: {file}", case.name);
             assert!(c.entries >= 1 && c.entries <= 256);
         }
+        // The README names every comp file written and no other.
+        let readme = &f["README.md"];
+        for name in ["x1.comp", "x2.comp", "y.comp", "z.comp"] {
+            assert_eq!(
+                readme.contains(&format!("`{name}`")),
+                f.contains_key(name),
+                "{}: README and files disagree on {name}",
+                case.name
+            );
+        }
+        assert!(
+            f["gantrycomp.ini"].contains("coordinates=XXYZ kinstype=BOTH"),
+            "{}",
+            case.name
+        );
         check(
             case,
             report(reports, "linuxcnc"),

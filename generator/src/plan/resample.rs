@@ -773,7 +773,13 @@ struct Walk<'s> {
 /// rounding of a cell's end, which the caller's check with the exact
 /// interval bound settles.
 /// `walks` is scratch space (one walk per local).
-fn reach<'s>(locals: &'s [Arc<Local>], x: f64, end: f64, eps: f64, walks: &mut Vec<Walk<'s>>) -> f64 {
+fn reach<'s>(
+    locals: &'s [Arc<Local>],
+    x: f64,
+    end: f64,
+    eps: f64,
+    walks: &mut Vec<Walk<'s>>,
+) -> f64 {
     walks.clear();
     for l in locals {
         let Some(seg) = l
@@ -803,11 +809,7 @@ fn reach<'s>(locals: &'s [Arc<Local>], x: f64, end: f64, eps: f64, walks: &mut V
             .iter()
             .map(|w| w.seg.a + w.k as f64 * w.seg.step)
             .fold(end, f64::min);
-        let m = walks
-            .iter()
-            .map(|w| w.max + w.slack)
-            .fold(0.0, f64::max)
-            * (1.0 + 1e-12);
+        let m = walks.iter().map(|w| w.max + w.slack).fold(0.0, f64::max) * (1.0 + 1e-12);
         // 10⁻¹² below the root, so that the rounding of h²/8·M stays ≤ eps.
         let h = if m > 0.0 {
             (8.0 * eps / m).sqrt() * (1.0 - 1e-12)

@@ -49,6 +49,12 @@ pub mod linuxcnc {
     pub const DECIMALS: usize = 6;
     /// `COMP_FILE_TYPE`: 1, the trims are added to the commanded position.
     pub const FILE_TYPE: u32 = 1;
+    /// Servo period the README's dead-band figure is computed for, s
+    /// (`[EMCMOT] SERVO_PERIOD` 1 000 000 ns, LinuxCNC's default).
+    pub const SERVO_PERIOD_S: f64 = 1e-3;
+    /// `MAX_ACCELERATION` of a joint the README's dead-band figure is
+    /// computed for, mm/s² (the machine file does not hold it).
+    pub const MAX_ACCELERATION_MM_S2: f64 = 1000.0;
     /// Joint number and comp file of each drive (trivkins `coordinates=XXYZ`).
     pub const JOINTS: [(&str, usize, &str); 4] = [
         ("X1", 0, "x1.comp"),
@@ -87,16 +93,25 @@ pub mod linuxcnc {
             "the forward column while the joint's commanded velocity is > 0, the reverse column \
              while it is < 0; at standstill the last trim stays",
         ),
-        open(
-            "locale",
-            "whether the task process sets a locale that changes the decimal point of %lf",
-            "numbers are written with a `.` decimal point (the C locale)",
+        known(
+            "applied trim",
+            "motor-pos-cmd = pos-cmd + backlash-filt + motor-offset (output_to_hal); \
+             backlash-filt follows backlash-corr with a ramp limited by the joint's velocity and \
+             acceleration (a = 0.5·MAX_ACCELERATION), which from standstill never applies a step between \
+             0.5·a·T² and a·T²",
         ),
-        open(
+        known(
+            "decimal point",
+            "the comp files are read with sscanf(\"%lf\") in the C locale: a `.` decimal point",
+        ),
+        known(
             "path",
-            "the base of a relative COMP_FILE path (it is passed to fopen unchanged)",
-            "the INI fragment names the files relative to the configuration folder; use absolute \
-             paths if LinuxCNC is started from elsewhere",
+            "a relative COMP_FILE is opened from the INI file's folder (LinuxCNC changes to it \
+             before loading)",
+        ),
+        known(
+            "units",
+            "the files hold joint positions and trims in the joint's units: the joints must be in mm",
         ),
     ];
 }
@@ -344,10 +359,10 @@ pub mod tf5200 {
             "the value outside the first and last point",
             "held; the tables span the whole travel",
         ),
-        open(
+        known(
             "point limit",
-            "whether kw_nr_max may equal kw.ssfk.max_points",
-            "at most 1499 LSEC points (kw_nr_max < 1500); cross tables at most 1000 points",
+            "kw_nr_max must stay below kw.ssfk.max_points (P-COMP-00059, default 1500): at most \
+             1499 LSEC points; cross tables at most 1000 points",
         ),
         open(
             "cross sign",

@@ -22,6 +22,22 @@ use std::fmt::Write as _;
 #[derive(Debug, Clone, Copy, Default)]
 pub struct LinuxCnc;
 
+#[cfg(test)]
+mod tests {
+    /// The issue's figure from LinuxCNC's source: 0.25–0.5 µm at 1 ms and
+    /// `MAX_ACCELERATION` 1000 mm/s²; four times that at 2 ms.
+    #[test]
+    fn the_dead_band_is_a_quarter_to_a_half_of_max_acceleration_times_t_squared() {
+        let (lo, hi) = super::dead_band_um(1e-3, 1000.0);
+        assert!(
+            (lo - 0.25).abs() < 1e-12 && (hi - 0.5).abs() < 1e-12,
+            "{lo} {hi}"
+        );
+        let (lo2, hi2) = super::dead_band_um(2e-3, 1000.0);
+        assert!((lo2 - 1.0).abs() < 1e-12 && (hi2 - 2.0).abs() < 1e-12);
+    }
+}
+
 super::export_backend!(LinuxCnc);
 
 /// Relative rounding of a float trim (24-bit mantissa).
@@ -35,9 +51,14 @@ impl Controller for LinuxCnc {
     fn build(&self, ctx: &RenderContext<'_>, split: &Split) -> Result<Built> {
         let parts = &split.slaves;
         let (mut files, mut tables, mut drives) = (Vec::new(), Vec::new(), Vec::new());
+        // The largest |forward − reverse| step of any table, µm: a reversal
+        // at standstill steps backlash-corr by it.
+        let mut step_um = 0.0f64;
         let mut ini = String::from(
             "# gantrycomp: screw compensation of the gantry's joints (mm, COMP_FILE_TYPE 1).\n\
-             # Merge into the machine's INI file; kinematics trivkins coordinates=XXYZ.\n",
+             # Merge into the machine's INI file, with [KINS] KINEMATICS = trivkins \
+             coordinates=XXYZ kinstype=BOTH\n\
+             # (the joints in mm: LINEAR_UNITS = mm, the comp files hold mm).\n",
         );
         for s in parts {
             let Some(&(_, joint, file)) = f::JOINTS.iter().find(|j| j.0 == s.name) else {
@@ -63,6 +84,7 @@ impl Controller for LinuxCnc {
                 for (i, x) in r.positions_mm.iter().enumerate() {
                     let (fw, rv) = (r.values_um[0][i], r.values_um[1][i]);
                     vmax = vmax.max(fw.abs()).max(rv.abs());
+                    step_um = step_um.max((fw - rv).abs());
                     let _ = writeln!(
                         text,
                         "{} {} {}",
@@ -111,7 +133,34 @@ impl Controller for LinuxCnc {
                 left,
             });
         }
+        let written: Vec<String> = files.iter().map(|f| format!("`{}`", f.path)).collect();
         files.push(OutputFile::new("gantrycomp.ini", ini));
+        let (band_lo, band_hi) = dead_band_um(f::SERVO_PERIOD_S, f::MAX_ACCELERATION_MM_S2);
+        let band = if step_um == 0.0 {
+            "The exported tables have equal columns: no reversal step, nothing falls into the \
+             dead band."
+                .to_string()
+        } else if step_um < band_lo {
+            format!(
+                "The exported tables' largest reversal step is {step_um:.4} µm, below the band: \
+                 it is applied by the first ramp step."
+            )
+        } else {
+            format!(
+                "The exported tables' reversal steps (|forward − reverse|) reach {step_um:.4} µm: \
+                 where a joint reverses at standstill with a step inside the band, the step is \
+                 applied only once the joint moves."
+            )
+        };
+        let intro = INTRO.replace("{files}", &written.join(", ")).replace(
+            "{band}",
+            &format!(
+                "{band_lo:.2}–{band_hi:.2} µm at a servo period of {:.0} ms and \
+                     `MAX_ACCELERATION` {:.0} mm/s² (it scales with `MAX_ACCELERATION`·T²). {band}",
+                f::SERVO_PERIOD_S * 1e3,
+                f::MAX_ACCELERATION_MM_S2
+            ),
+        );
         Ok(Built {
             files,
             report: Report {
@@ -119,22 +168,36 @@ impl Controller for LinuxCnc {
                 tables,
                 drives,
             },
-            intro: INTRO.to_string(),
+            intro,
             facts: f::FACTS,
         })
     }
 }
 
+/// The dead band of LinuxCNC's backlash ramp (`compute_screw_comp`), µm:
+/// the ramp uses `a = 0.5·MAX_ACCELERATION`; from standstill a step to go
+/// of at most `0.5·a·T²` is applied at once ("last step to target"), one
+/// above `a·T²` is ramped in, and one in between takes the "constant
+/// velocity" branch at velocity 0, so it is never applied while the joint
+/// stands (`T` the servo period in s, the acceleration in mm/s²).
+pub fn dead_band_um(period_s: f64, max_acceleration_mm_s2: f64) -> (f64, f64) {
+    let at2_um = 0.5 * max_acceleration_mm_s2 * period_s * period_s * 1e3;
+    (0.5 * at2_um, at2_um)
+}
+
 const INTRO: &str = "\
 ## Files and loading
 
-- `x1.comp`, `x2.comp`, `y.comp`, `z.comp`: one screw-compensation file per joint (only for the \
-drives that have something to compensate). One `nominal forward reverse` triplet per line in mm, \
+- {files}: one screw-compensation file per joint (only for the drives that have something to \
+compensate). One `nominal forward reverse` triplet per line in mm, \
 nothing else: LinuxCNC stops loading at the first line that is not three numbers, so do not add \
 a header, comments or blank lines.
 - `gantrycomp.ini`: the `[JOINT_n]` keys to merge into the machine's INI file. The gantry's two X \
-drives are two joints of one X coordinate (`[KINS] KINEMATICS = trivkins coordinates=XXYZ`, \
-joint 0 = drive X1, joint 1 = drive X2, joint 2 = Y, joint 3 = Z); each has its own file.
+drives are two joints of one X coordinate (`[KINS] KINEMATICS = trivkins coordinates=XXYZ \
+kinstype=BOTH`, joint 0 = drive X1, joint 1 = drive X2, joint 2 = Y, joint 3 = Z); each has its \
+own file. The joints must be in mm (`[TRAJ] LINEAR_UNITS = mm`, the joints' `UNITS`): the files \
+hold mm. `COMP_FILE` may stay relative (LinuxCNC changes to the INI file's folder before it \
+loads them).
 
 ```ini
 [JOINT_0]
@@ -154,6 +217,13 @@ positive, the reverse column while it moves negative; at standstill the last tri
 
 ## Check
 
-After loading, `halcmd show pin joint.0.backlash-corr` shows the trim applied; it must equal the \
-file's value at the joint's position, with the column of the last direction of motion.
+After loading, `halcmd show pin joint.0.backlash-corr` shows the trim the table gives at the \
+joint's position (the column of the last direction of motion); the trim applied to the motor \
+command is `joint.0.backlash-filt` (`motor-pos-cmd = pos-cmd + backlash-filt + motor-offset`), \
+which follows `backlash-corr` with a ramp limited by the joint's `MAX_VELOCITY` and \
+`MAX_ACCELERATION`. Moving, the two agree once the ramp has settled.
+
+The ramp (with `a` = 0.5·`MAX_ACCELERATION`) has a dead band: from standstill, a step of \
+`backlash-corr` between 0.5·a·T² and a·T² is never applied (`backlash-filt` stays until the joint \
+moves): {band}
 ";

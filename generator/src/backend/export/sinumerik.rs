@@ -219,7 +219,15 @@ fn lec_table(
     let error = lec_error(own);
     let (a, b) = (-reach, s_len + reach);
     let what = format!("LEC table of {}", s.name);
-    let g = grid(split, &[&error], a, b, f::LEC_MAX_POINTS, &what, own.component)?;
+    let g = grid(
+        split,
+        &[&error],
+        a,
+        b,
+        f::LEC_MAX_POINTS,
+        &what,
+        own.component,
+    )?;
     let k = K * error.bounds(a, b, own.component)?.m[1];
     let n = g.r.positions_mm.len();
     let _ = writeln!(lec, "; drive {} ({}), {n} points", s.name, own.component);

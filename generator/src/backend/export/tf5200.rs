@@ -85,6 +85,10 @@ impl Controller for Tf5200 {
              zahl_kw                      {lists}\n{stup_lists}"
         );
         files.push(OutputFile::new("stup_kw.lis", stup));
+        let intro = INTRO
+            .replace("{cycles}", &f::BACKLASH_CYCLES.to_string())
+            .replace("{ssfk}", &axis_list(&tables, "kw.ssfk"))
+            .replace("{cross}", &axis_list(&tables, "kw.crosscomp"));
         Ok(Built {
             files,
             report: Report {
@@ -92,9 +96,24 @@ impl Controller for Tf5200 {
                 tables,
                 drives,
             },
-            intro: INTRO.replace("{cycles}", &f::BACKLASH_CYCLES.to_string()),
+            intro,
             facts: f::FACTS,
         })
+    }
+}
+
+/// The drives with a table of kind `table`, in words (`none` if none):
+/// the axes whose parameter switching that table on must be set.
+fn axis_list(tables: &[TableReport], table: &str) -> String {
+    let drives: Vec<String> = tables
+        .iter()
+        .filter(|t| t.table == table)
+        .map(|t| t.drive.clone())
+        .collect();
+    if drives.is_empty() {
+        "none".into()
+    } else {
+        drives.join(", ")
     }
 }
 
@@ -221,7 +240,8 @@ impl<'a> AxisList<'a> {
                 continue;
             }
             if best != Some(*a) {
-                self.left.push(left_group(g, "one cross-compensation master per axis"));
+                self.left
+                    .push(left_group(g, "one cross-compensation master per axis"));
                 continue;
             }
             self.cross_table(ctx, *a, g, rounding, tables)?;
@@ -333,8 +353,9 @@ directions differ) and the cross compensation from one master axis (`kw.crosscom
 - `stup_kw.lis`: the entries of the start-up list `[STUP]` (`zahl_kw`, `achs_kw_log_ax_nr[i]`, \
 `achs_kw[i]`; give the path of the lists as the CNC sees it).
 
-Axis parameters of every compensated axis: `lr_param.ssfk 1`, `lr_param.crosscomp 1` (for a list \
-with `kw.crosscomp`), `lr_param.n_backlash_cyc {cycles}` (bilateral lists: the reversal step is \
+Axis parameters: `lr_param.ssfk 1` on the axes whose list has `kw.ssfk` ({ssfk}; leave it 0 on \
+the others), `lr_param.crosscomp 1` on those with `kw.crosscomp` ({cross}), \
+`lr_param.n_backlash_cyc {cycles}` on those with a bilateral `kw.ssfk` (the reversal step is \
 spread over that many cycles). The compensation acts once the axis is homed; \
 `X[COMP ON …]` in the NC program switches it.
 

@@ -10,8 +10,8 @@
 use super::facts::twincat_nc as f;
 use super::parts::stroke;
 use super::{
-    left_direction, left_group, left_products, mean, Built, Controller, DriveReport, Report,
-    Split, TableReport,
+    left_direction, left_group, left_products, mean, Built, Controller, DriveReport, Report, Split,
+    TableReport,
 };
 use crate::backend::twincat::identifiers::st_literal;
 use crate::backend::{OutputFile, RenderContext};
