@@ -1,6 +1,6 @@
 //! Scoring every effect of the library against the baseline.
 
-use super::{lsq, quick_score, threshold, Gls, ALPHA};
+use super::{lsq, threshold, Gls, Quick, ALPHA};
 use crate::effects::{Context, Design, EffectKind, Rows};
 
 /// An effect that lowers the gap significantly, with its fit.
@@ -30,7 +30,11 @@ pub(super) fn score_effects(
 ) -> (Vec<Scored>, Vec<Design>) {
     // The quick score of a trial design: how far it lowers the baseline's
     // residual on its own (in units of σ²).
-    let mut score = |d: &Design| -> f64 { quick_score(d, r0, gls.sd, gls.obs) };
+    let mut score = Quick {
+        r: r0,
+        sd: gls.sd,
+        obs: gls.obs,
+    };
     let ln_n = (gls.sd.len() as f64).ln();
     let mut scored: Vec<Scored> = Vec::new();
     let mut designs: Vec<Design> = Vec::new();

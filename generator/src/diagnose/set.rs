@@ -26,7 +26,7 @@
 //! and the held-out shrink it brought; with the joint held-out shrink and
 //! what is left.
 
-use super::{lsq, quick_score, threshold, Gls, ALPHA};
+use super::{lsq, threshold, Gls, Quick, ALPHA};
 use crate::effects::{Context, Definition, Design, EffectKind, Param, Rows};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -424,7 +424,11 @@ pub(super) fn attribute(
     let mut rejected = Vec::new();
     while set.len() < MAX_SET {
         let res = residual(gls, fit.as_ref());
-        let mut score = |d: &Design| -> f64 { quick_score(d, &res, gls.sd, gls.obs) };
+        let mut score = Quick {
+            r: &res,
+            sd: gls.sd,
+            obs: gls.obs,
+        };
         let mut trials: Vec<Trial> = Vec::new();
         let designs: Vec<Design> = match first.take() {
             Some(d) => d,
@@ -520,7 +524,11 @@ pub(super) fn attribute(
         ho = ho_new;
         for (alt, _) in close {
             let res = residual(gls, fit.as_ref());
-            let mut score = |d: &Design| -> f64 { quick_score(d, &res, gls.sd, gls.obs) };
+            let mut score = Quick {
+            r: &res,
+            sd: gls.sd,
+            obs: gls.obs,
+        };
             let Some(design) = alt
                 .definition()
                 .design(ctx, &mut score)

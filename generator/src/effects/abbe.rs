@@ -116,7 +116,7 @@ impl Definition for Def {
                 detrend: false,
                 not_a_shape: false,
             };
-            let s = score(&d);
+            let s = score.score(&d);
             if best.as_ref().is_none_or(|(b, _)| s > *b) {
                 best = Some((s, d));
             }

@@ -436,9 +436,21 @@ impl Design {
     }
 }
 
-/// Scores a design: how far it lowers the gap, in units of the noise
-/// variance (larger is better). Used to choose a non-linear parameter.
-pub type Score<'a> = dyn FnMut(&Design) -> f64 + 'a;
+/// Scores designs against one gap: how far a design lowers it, in units
+/// of the noise variance (larger is better). Used to choose a non-linear
+/// parameter.
+pub trait Scorer {
+    /// The drop of the objective (σ²) that `design` alone gives.
+    fn score(&mut self, design: &Design) -> f64;
+    /// The gap it scores against, per point scaled by 1/σ, and each
+    /// point's σ (µm or µrad): for a search that sums points into
+    /// sufficient statistics before scoring many trial designs. Scoring a
+    /// design from these must give what [`Scorer::score`] gives.
+    fn gap(&self) -> (&[f64], &[f64]);
+}
+
+/// A scorer, as the definitions receive it.
+pub type Score<'a> = dyn Scorer + 'a;
 
 /// The words of an effect: one constant per effect file.
 #[derive(Debug)]

@@ -39,6 +39,8 @@ const LEAD_RANGE_MM: [f64; 2] = [2.0, 100.0];
 pub const STEPS_PER_LEAD: f64 = 2.2;
 /// Length of the run windows of the coarse search, mm.
 const WINDOW_MM: f64 = 300.0;
+/// Local maxima of the coarse grid refined to their top.
+const PEAKS_REFINED: usize = 5;
 
 /// One point that can show a drive's pitch: a point of a run of a
 /// component holding a drive's positioning along the axis that moved,
@@ -67,12 +69,21 @@ fn seen(ctx: &Context<'_>) -> (Vec<Seen>, Vec<String>, Vec<Vec<f64>>) {
     let mut cols = Columns::default();
     let mut out = Vec::new();
     let mut w = Vec::new();
+    // Each component's column pair, looked up once (not per point).
+    let mut pair_of: Vec<(crate::core::components::Component, usize)> = Vec::new();
     for (i, o) in ctx.obs.iter().enumerate() {
         let mut drives = Vec::new();
         for (c, wt) in ctx.sources(i, &[Kind::Positioning], true) {
             let x = c.moving_axis().map_or(0.0, |a| o.pos_mm[a.index()]);
-            let pair = cols.col(&format!("{} sin", c.name()));
-            cols.col(&format!("{} cos", c.name()));
+            let pair = match pair_of.iter().find(|(k, _)| *k == c) {
+                Some(&(_, p)) => p,
+                None => {
+                    let p = cols.col(&format!("{} sin", c.name()));
+                    cols.col(&format!("{} cos", c.name()));
+                    pair_of.push((c, p));
+                    p
+                }
+            };
             if nodes.len() <= pair / 2 {
                 nodes.push(ctx.tables.get(&c).cloned().unwrap_or_default());
             }
@@ -178,6 +189,364 @@ fn build(
     }
 }
 
+/// Bins per lead of the summed search: the points of a bin are scored as
+/// one at their mean position, which lowers the score of a sinusoid by
+/// about `(2π·δ/lead)²/12` for a bin of width δ (≤ 0.3 % at δ ≤ lead/32;
+/// under noise alone the binned score is χ² with the same degrees of
+/// freedom, so the thresholds hold).
+const BINS_PER_LEAD: f64 = 32.0;
+
+/// The points of one run that can show a pitch, summed in bins along the
+/// run: the sufficient statistics of the detrended score
+/// ([`super::Scorer`]: a quadratic along each run taken out of features
+/// and gap) at any lead, so that a trial lead costs one evaluation per
+/// bin, not per point.
+struct RunSums {
+    /// The run.
+    run: usize,
+    /// Column pair (index of the `sin` column) of each of its drives.
+    pairs: Vec<usize>,
+    /// `BᵀB` of the quadratic basis `B = (1, u, u²)/σ` over the run.
+    bb: nalgebra::Matrix3<f64>,
+    /// `Bᵀr`.
+    br: nalgebra::Vector3<f64>,
+    /// Bins at widths δ₀·2ˡ, level `l` at index `l`.
+    levels: Vec<Level>,
+}
+
+/// The bins of one run at one width. Per bin and drive `d`, `e` (stride
+/// [`Level::stride`]): the mean drive position, its weight, `Σ wt_d·wt_e/σ²`,
+/// `Σ wt_d·r/σ` and `Σ wt_d·uᶜ/σ²` (c = 0, 1, 2).
+struct Level {
+    /// The sums, [`Level::stride`] values per bin.
+    v: Vec<f64>,
+    /// Per bin and drive: the calibrated table's interpolation weights at
+    /// the bin's mean position (what the calibration absorbed), a range
+    /// of `absorbed`.
+    at: Vec<(u32, u32)>,
+    /// (calibrated position index, weight).
+    absorbed: Vec<(u32, f64)>,
+}
+
+impl Level {
+    fn stride(d: usize) -> usize {
+        2 * d + d * d + d + 3 * d
+    }
+}
+
+/// Offsets within a bin's sums for `d` drives.
+#[derive(Clone, Copy)]
+struct Layout {
+    d: usize,
+}
+
+impl Layout {
+    fn x(self, a: usize) -> usize {
+        a
+    }
+    fn wx(self, a: usize) -> usize {
+        self.d + a
+    }
+    fn m(self, a: usize, b: usize) -> usize {
+        2 * self.d + a * self.d + b
+    }
+    fn r(self, a: usize) -> usize {
+        2 * self.d + self.d * self.d + a
+    }
+    fn u(self, a: usize, c: usize) -> usize {
+        3 * self.d + self.d * self.d + 3 * a + c
+    }
+}
+
+/// The sums of the `members` (indices into `seen`) of each run, in bins of
+/// `delta0` mm and wider, against the scaled gap `r` with σ `sd`; `nodes`:
+/// the calibrated positions of each column pair's table.
+fn run_sums(
+    seen: &[Seen],
+    members: &[usize],
+    r: &[f64],
+    sd: &[f64],
+    delta0: f64,
+    levels: usize,
+    nodes: &[Vec<f64>],
+) -> Vec<RunSums> {
+    let mut by_run: std::collections::BTreeMap<usize, Vec<usize>> = Default::default();
+    for &m in members {
+        by_run.entry(seen[m].run).or_default().push(m);
+    }
+    let mut out = Vec::with_capacity(by_run.len());
+    let mut w = Vec::new();
+    for (run, mut ms) in by_run {
+        let mut pairs: Vec<usize> = ms
+            .iter()
+            .flat_map(|&m| seen[m].drives.iter().map(|d| d.0))
+            .collect();
+        pairs.sort_unstable();
+        pairs.dedup();
+        let d = pairs.len();
+        let lay = Layout { d };
+        let stride = Level::stride(d);
+        let (lo, hi) = ms.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &m| {
+            (a.min(seen[m].pos), b.max(seen[m].pos))
+        });
+        let u_of = |x: f64| {
+            if hi > lo {
+                2.0 * (x - lo) / (hi - lo) - 1.0
+            } else {
+                0.0
+            }
+        };
+        let key_of = |x: f64| ((x - lo) / delta0).floor() as i64;
+        ms.sort_by(|&a, &b| seen[a].pos.total_cmp(&seen[b].pos));
+        let mut bb = nalgebra::Matrix3::zeros();
+        let mut br = nalgebra::Vector3::zeros();
+        let mut key: Vec<i64> = Vec::new();
+        let mut v: Vec<f64> = Vec::new();
+        for &m in &ms {
+            let s = &seen[m];
+            let (ri, sdi) = (r[s.i], sd[s.i]);
+            let u = u_of(s.pos);
+            let basis = nalgebra::Vector3::new(1.0, u, u * u) / sdi;
+            bb += basis * basis.transpose();
+            br += basis * ri;
+            let k = key_of(s.pos);
+            if key.last() != Some(&k) {
+                key.push(k);
+                v.resize(v.len() + stride, 0.0);
+            }
+            let base = v.len() - stride;
+            let bin = &mut v[base..];
+            let inv = 1.0 / (sdi * sdi);
+            for (pa, wa, xa, _) in &s.drives {
+                let Ok(a) = pairs.binary_search(pa) else {
+                    continue;
+                };
+                bin[lay.x(a)] += wa * wa * inv * xa;
+                bin[lay.wx(a)] += wa * wa * inv;
+                bin[lay.r(a)] += wa * ri / sdi;
+                let mut uc = inv;
+                for c in 0..3 {
+                    bin[lay.u(a, c)] += wa * uc;
+                    uc *= u;
+                }
+                for (pb, wb, _, _) in &s.drives {
+                    if let Ok(b) = pairs.binary_search(pb) {
+                        bin[lay.m(a, b)] += wa * wb * inv;
+                    }
+                }
+            }
+        }
+        let mut lv: Vec<Level> = Vec::with_capacity(levels);
+        let mut cur = (key, v);
+        for l in 0..levels {
+            if l > 0 {
+                // Merge pairs of bins of the level below.
+                let (pk, pv) = &cur;
+                let mut key: Vec<i64> = Vec::new();
+                let mut v: Vec<f64> = Vec::new();
+                for (j, &k) in pk.iter().enumerate() {
+                    let k = k.div_euclid(2);
+                    if key.last() != Some(&k) {
+                        key.push(k);
+                        v.resize(v.len() + stride, 0.0);
+                    }
+                    let base = v.len() - stride;
+                    for (t, x) in v[base..].iter_mut().zip(&pv[j * stride..(j + 1) * stride]) {
+                        *t += x;
+                    }
+                }
+                cur = (key, v);
+            }
+            let (key, v) = &cur;
+            let mut at = Vec::with_capacity(key.len() * d);
+            let mut absorbed = Vec::new();
+            for j in 0..key.len() {
+                let bin = &v[j * stride..(j + 1) * stride];
+                for (a, &p) in pairs.iter().enumerate() {
+                    let start = absorbed.len() as u32;
+                    let xs = &nodes[p / 2];
+                    if !xs.is_empty() && bin[lay.wx(a)] > 0.0 {
+                        crate::analysis::fit::table_weights(
+                            xs,
+                            bin[lay.x(a)] / bin[lay.wx(a)],
+                            &mut w,
+                        );
+                        absorbed.extend(w.iter().map(|&(k, x)| (k as u32, x)));
+                    }
+                    at.push((start, absorbed.len() as u32));
+                }
+            }
+            lv.push(Level {
+                v: v.clone(),
+                at,
+                absorbed,
+            });
+        }
+        out.push(RunSums {
+            run,
+            pairs,
+            bb,
+            br,
+            levels: lv,
+        });
+    }
+    out
+}
+
+/// The detrended score (σ²) at `lead` of the runs of `sums` that `keep`
+/// lets in, from their bins at level `level`; `k` columns in all. Equal
+/// to the scorer's on the design of the same points when every bin holds
+/// one point.
+fn summed_score(
+    sums: &[RunSums],
+    keep: impl Fn(usize) -> bool,
+    level: usize,
+    lead: f64,
+    nodes: &[Vec<f64>],
+    k: usize,
+) -> f64 {
+    use nalgebra::{DMatrix, DVector};
+    let w = TAU / lead;
+    let at_nodes: Vec<Vec<(f64, f64)>> = nodes
+        .iter()
+        .map(|xs| xs.iter().map(|u| (w * u).sin_cos()).collect())
+        .collect();
+    let mut a = DMatrix::<f64>::zeros(k, k);
+    let mut b = DVector::<f64>::zeros(k);
+    let mut g: Vec<[f64; 2]> = Vec::new();
+    for rs in sums.iter().filter(|rs| keep(rs.run)) {
+        let Some(lv) = rs.levels.get(level) else {
+            continue;
+        };
+        let d = rs.pairs.len();
+        let lay = Layout { d };
+        let stride = Level::stride(d);
+        let n2 = 2 * d;
+        let mut la = vec![0.0; n2 * n2];
+        let mut lb = vec![0.0; n2];
+        let mut fb = vec![0.0; n2 * 3];
+        for (j, bin) in lv.v.chunks_exact(stride).enumerate() {
+            g.clear();
+            for (ai, &p) in rs.pairs.iter().enumerate() {
+                if bin[lay.wx(ai)] <= 0.0 {
+                    g.push([0.0, 0.0]);
+                    continue;
+                }
+                let (mut sn, mut cs) = (w * bin[lay.x(ai)] / bin[lay.wx(ai)]).sin_cos();
+                let (s0, s1) = lv.at[j * d + ai];
+                let table = &at_nodes[p / 2];
+                for &(kk, v) in &lv.absorbed[s0 as usize..s1 as usize] {
+                    let (ta, tb) = table[kk as usize];
+                    sn -= v * ta;
+                    cs -= v * tb;
+                }
+                g.push([sn, cs]);
+            }
+            for ai in 0..d {
+                let ga = g[ai];
+                let ra = bin[lay.r(ai)];
+                for x in 0..2 {
+                    lb[2 * ai + x] += ga[x] * ra;
+                    for c in 0..3 {
+                        fb[(2 * ai + x) * 3 + c] += ga[x] * bin[lay.u(ai, c)];
+                    }
+                }
+                for bi in 0..d {
+                    let m = bin[lay.m(ai, bi)];
+                    if m == 0.0 {
+                        continue;
+                    }
+                    let gb = g[bi];
+                    for x in 0..2 {
+                        for y in 0..2 {
+                            la[(2 * ai + x) * n2 + 2 * bi + y] += ga[x] * gb[y] * m;
+                        }
+                    }
+                }
+            }
+        }
+        // The quadratic along the run out of features and gap.
+        let inv = rs.bb.try_inverse().unwrap_or_else(nalgebra::Matrix3::zeros);
+        let fbm = nalgebra::DMatrix::from_row_slice(n2, 3, &fb);
+        let fbg = &fbm * DMatrix::from_column_slice(3, 3, inv.as_slice());
+        let corr_a = &fbg * fbm.transpose();
+        let corr_b = &fbg * DVector::from_column_slice(rs.br.as_slice());
+        for x in 0..n2 {
+            let cx = rs.pairs[x / 2] + x % 2;
+            b[cx] += lb[x] - corr_b[x];
+            for y in 0..n2 {
+                let cy = rs.pairs[y / 2] + y % 2;
+                a[(cx, cy)] += la[x * n2 + y] - corr_a[(x, y)];
+            }
+        }
+    }
+    quadratic_gain(a, &b)
+}
+
+/// `bᵀA⁺b` over the eigenvalues of `A` above 10⁻⁹ of its largest.
+fn quadratic_gain(a: nalgebra::DMatrix<f64>, b: &nalgebra::DVector<f64>) -> f64 {
+    let a = (&a + a.transpose()) * 0.5;
+    let eig = a.symmetric_eigen();
+    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+    let mut s = 0.0;
+    for (j, &ev) in eig.eigenvalues.iter().enumerate() {
+        if ev > 1e-9 * top && ev > 0.0 {
+            let v = eig.eigenvectors.column(j).dot(b);
+            s += v * v / ev;
+        }
+    }
+    s
+}
+
+/// The level of bins no wider than `lead / BINS_PER_LEAD` (δ₀·2ˡ ≤ that).
+fn level_for(lead: f64, delta0: f64, levels: usize) -> usize {
+    let l = (lead / BINS_PER_LEAD / delta0).log2().floor();
+    if l.is_finite() && l > 0.0 {
+        (l as usize).min(levels.saturating_sub(1))
+    } else {
+        0
+    }
+}
+
+/// The number of bin levels for leads up to `hi` from bins of `delta0`.
+fn levels_up_to(hi: f64, delta0: f64) -> usize {
+    let l = (hi / BINS_PER_LEAD / delta0).log2().floor();
+    if l.is_finite() && l > 0.0 {
+        l as usize + 1
+    } else {
+        1
+    }
+}
+
+/// The maximum of `f` on `[a, b]` by golden section, `iters` steps:
+/// `(x, f(x))`.
+fn golden_max(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> (f64, f64) {
+    let g = (5f64.sqrt() - 1.0) / 2.0;
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..iters {
+        if fc > fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    if fc > fd {
+        (c, fc)
+    } else {
+        (d, fd)
+    }
+}
+
 /// Upper quantile of χ²(n) at z standard deviations (Wilson–Hilferty).
 fn chi2_quantile(n: f64, z: f64) -> f64 {
     let a = 2.0 / (9.0 * n);
@@ -221,14 +590,15 @@ impl Definition for Def {
         steps.sort_by(f64::total_cmp);
         steps.dedup_by(|a, b| *a <= *b * 1.01);
         let mut found: Option<(f64, f64)> = None; // (lead, score)
+        let k = labels.len();
         for &h in &steps {
             let lo = LEAD_RANGE_MM[0].max(STEPS_PER_LEAD * h);
             let hi = LEAD_RANGE_MM[1];
-            // Steps of 0.5 % in the lead: finer than the width of a peak
-            // over a window of WINDOW_MM at the shortest lead.
+            // The peak is searched as finely as on a grid of 0.5 % steps in
+            // the lead (finer than the width of a peak over a window of
+            // WINDOW_MM at the shortest lead): the largest of that many
+            // trial leads is what noise alone would give.
             let n = ((hi / lo).ln() / 0.005).ceil().max(1.0) as usize;
-            let mut best: Option<(f64, f64)> = None;
-            let mut sources = 1;
             let members: Vec<usize> = (0..seen.len())
                 .filter(|&m| {
                     let s = &seen[m];
@@ -238,19 +608,62 @@ impl Definition for Def {
                         && s.pos <= starts[s.run] + WINDOW_MM
                 })
                 .collect();
-            for k in 0..=n {
-                let lead = lo * (hi / lo).powf(k as f64 / n as f64);
-                let d = build(ctx, &seen, &labels, &nodes, lead, h, Some(&members));
-                if d.rows.is_empty() {
-                    continue;
-                }
-                sources = sources.max(d.labels.len() / 2);
-                let s = score(&d);
-                if best.is_none_or(|(_, b)| s > b) {
-                    best = Some((lead, s));
-                }
+            if members.is_empty() {
+                continue;
             }
+            let delta0 = lo / BINS_PER_LEAD;
+            let levels = levels_up_to(hi, delta0);
+            let sums = {
+                let (r, sd) = score.gap();
+                run_sums(&seen, &members, r, sd, delta0, levels, &nodes)
+            };
+            let at = |f: f64| {
+                let lead = 1.0 / f;
+                summed_score(
+                    &sums,
+                    |_| true,
+                    level_for(lead, delta0, levels),
+                    lead,
+                    &nodes,
+                    k,
+                )
+            };
+            // A grid uniform in 1/lead at a quarter of a peak's width over
+            // the window (1/WINDOW_MM), then each of the largest local
+            // maxima to its top by golden section.
+            let (f_lo, f_hi) = (1.0 / hi, 1.0 / lo);
+            let df = 1.0 / (2.0 * WINDOW_MM);
+            let m = ((f_hi - f_lo) / df).ceil().max(1.0) as usize;
+            let grid: Vec<(f64, f64)> = (0..=m)
+                .map(|j| {
+                    let f = f_lo + (f_hi - f_lo) * j as f64 / m as f64;
+                    (f, at(f))
+                })
+                .collect();
+            let mut peaks: Vec<(f64, f64)> = (0..grid.len())
+                .filter(|&j| {
+                    (j == 0 || grid[j - 1].1 <= grid[j].1)
+                        && (j + 1 == grid.len() || grid[j + 1].1 <= grid[j].1)
+                })
+                .map(|j| grid[j])
+                .collect();
+            peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
+            peaks.truncate(PEAKS_REFINED);
+            let step = (f_hi - f_lo) / m as f64;
+            let best = peaks
+                .iter()
+                .map(|&(f, s0)| {
+                    let (a, b) = ((f - step).max(f_lo), (f + step).min(f_hi));
+                    let (fb, sb) = golden_max(at, a, b, 16);
+                    if sb > s0 {
+                        (1.0 / fb, sb)
+                    } else {
+                        (1.0 / f, s0)
+                    }
+                })
+                .max_by(|a, b| a.1.total_cmp(&b.1));
             let Some((lead, s)) = best else { continue };
+            let sources = (k / 2).max(1);
             // A peak among n + 1 trial leads: the largest of about n
             // independent χ²(2·sources) values.
             let threshold = chi2_quantile(2.0 * sources as f64, 3.09) + 2.0 * (n as f64).ln();
@@ -263,29 +676,58 @@ impl Definition for Def {
         // trial leads is no evidence of a screw.
         let (lead0, _) = found?;
         // Refine on the whole of every run that resolves the lead: long
-        // runs pin it to a part in 10⁴ or better.
-        let mut lead = lead0;
-        let mut half = 0.01;
-        for _ in 0..4 {
-            let mut best = (lead, f64::NEG_INFINITY);
-            for k in 0..=20 {
-                let l = lead * (1.0 + half * (k as f64 / 10.0 - 1.0));
-                let d = build(ctx, &seen, &labels, &nodes, l, l / STEPS_PER_LEAD, None);
-                let s = score(&d);
+        // runs pin it to a part in 10⁴ or better. A grid of 21 leads over
+        // ±1 %, then golden section around the best.
+        let lead = {
+            let lmax = lead0 * 1.01;
+            let members: Vec<usize> = (0..seen.len())
+                .filter(|&m| {
+                    ctx.runs[seen[m].run]
+                        .step_mm
+                        .is_some_and(|st| st <= lmax / STEPS_PER_LEAD * (1.0 + 1e-9))
+                })
+                .collect();
+            let delta0 = lead0 * 0.99 / BINS_PER_LEAD;
+            let sums = {
+                let (r, sd) = score.gap();
+                run_sums(&seen, &members, r, sd, delta0, 1, &nodes)
+            };
+            let at = |l: f64| {
+                summed_score(
+                    &sums,
+                    |run| {
+                        ctx.runs[run]
+                            .step_mm
+                            .is_some_and(|h| h <= l / STEPS_PER_LEAD * (1.0 + 1e-9))
+                    },
+                    0,
+                    l,
+                    &nodes,
+                    k,
+                )
+            };
+            let mut best = (lead0, f64::NEG_INFINITY);
+            for j in 0..=20 {
+                let l = lead0 * (1.0 + 0.01 * (j as f64 / 10.0 - 1.0));
+                let s = at(l);
                 if s > best.1 {
                     best = (l, s);
                 }
             }
-            lead = best.0;
-            half /= 5.0;
-        }
+            let (l, s) = golden_max(at, best.0 * 0.999, best.0 * 1.001, 24);
+            if s > best.1 {
+                l
+            } else {
+                best.0
+            }
+        };
         // The lead's standard error from the curvature of the score (the
         // drop of the objective, σ²) at its peak: the objective rises by
         // 1 σ² at ±√(2/−s″) (Gauss–Newton on the one non-linear parameter).
         let lead_se = {
             let h = lead * 1e-4;
             let mut at = |l: f64| {
-                score(&build(
+                score.score(&build(
                     ctx,
                     &seen,
                     &labels,
@@ -378,5 +820,134 @@ impl Definition for Def {
     fn factor(&self, ctx: &Context<'_>, design: &Design, i: usize) -> f64 {
         let lead = design.chosen.first().map_or(1.0, |p| p.value);
         (ctx.obs[i].own_pos_mm() / lead).rem_euclid(1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::core::components::{Axis, Component};
+    use crate::core::machine::Machine;
+    use crate::effects::{Obs, RunInfo, Scorer};
+    use std::collections::BTreeMap;
+
+    /// Two runs of EXX1 along X (1.5 mm steps, 0 … 300 mm, one each way)
+    /// with a calibrated table at 100 mm spacing; a gap of a 7.3 mm
+    /// sinusoid, a drift and uneven noise; σ 1 and 0.5 µm.
+    fn campaign() -> (Vec<Obs>, Vec<RunInfo>, Vec<Vec<(Component, f64)>>, Vec<f64>, Vec<f64>) {
+        let mut obs = Vec::new();
+        let (mut r, mut sd) = (Vec::new(), Vec::new());
+        let mut state = 12345u64;
+        for run in 0..2 {
+            for j in 0..=200 {
+                let x = if run == 0 { 1.5 * j as f64 } else { 300.0 - 1.5 * j as f64 };
+                obs.push(Obs {
+                    component: Component::EXX1,
+                    axis: Some(Axis::X),
+                    dir: if run == 0 { 1.0 } else { -1.0 },
+                    feed_mm_min: 1000.0,
+                    time_s: 0.0,
+                    temp_c: None,
+                    pos_mm: [x, 0.0, 0.0],
+                    run,
+                });
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let noise = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+                let s = if run == 0 { 1.0 } else { 0.5 };
+                sd.push(s);
+                r.push(((TAU * x / 7.3 + 0.4).sin() * 2.0 + 0.01 * x + noise) / s);
+            }
+        }
+        let runs = (0..2)
+            .map(|k| RunInfo {
+                id: format!("r{k}"),
+                component: Component::EXX1,
+                axis: Some(Axis::X),
+                step_mm: Some(1.5),
+                points: 201,
+            })
+            .collect();
+        let jac = vec![vec![(Component::EXX1, 1.0)]; obs.len()];
+        (obs, runs, jac, r, sd)
+    }
+
+    struct Exact<'a> {
+        r: &'a [f64],
+        sd: &'a [f64],
+        obs: &'a [Obs],
+    }
+
+    impl Scorer for Exact<'_> {
+        fn score(&mut self, d: &Design) -> f64 {
+            crate::diagnose::Quick {
+                r: self.r,
+                sd: self.sd,
+                obs: self.obs,
+            }
+            .score(d)
+        }
+        fn gap(&self) -> (&[f64], &[f64]) {
+            (self.r, self.sd)
+        }
+    }
+
+    #[test]
+    fn summed_score_equals_the_scorer_on_the_points() {
+        let machine = Machine::builtin();
+        let (obs, runs, jac, r, sd) = campaign();
+        let n = obs.len();
+        let (theta, rack) = (vec![[0.0; 3]; n], vec![0.0; n]);
+        let sources = BTreeMap::new();
+        let mut tables = BTreeMap::new();
+        // (No node at a measured position: there the feature is 0 and the
+        // scorer leaves the point out of the run's quadratic.)
+        tables.insert(Component::EXX1, vec![0.7, 100.7, 200.7, 299.9]);
+        let ctx = Context {
+            machine: &machine,
+            obs: &obs,
+            runs: &runs,
+            jacobian: &jac,
+            theta_urad: &theta,
+            racking_urad: &rack,
+            calibration_temp_c: None,
+            sources: &sources,
+            tables: &tables,
+        };
+        let (seen, labels, nodes) = seen(&ctx);
+        let members: Vec<usize> = (0..seen.len()).collect();
+        let mut exact = Exact {
+            r: &r,
+            sd: &sd,
+            obs: &obs,
+        };
+        // One point per bin: the sums are the scorer's, to rounding.
+        let fine = run_sums(&seen, &members, &r, &sd, 1e-3, 1, &nodes);
+        // Bins of lead/32 and wider: within the stated loss.
+        let delta0 = 3.3 / BINS_PER_LEAD;
+        let levels = levels_up_to(100.0, delta0);
+        let coarse = run_sums(&seen, &members, &r, &sd, delta0, levels, &nodes);
+        for lead in [3.3, 7.3, 7.31, 19.0, 61.0] {
+            let want = exact.score(&build(&ctx, &seen, &labels, &nodes, lead, 1.5, Some(&members)));
+            let got = summed_score(&fine, |_| true, 0, lead, &nodes, labels.len());
+            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{lead}: {got} vs {want}");
+            let lv = level_for(lead, delta0, levels);
+            assert!(delta0 * 2f64.powi(lv as i32) <= lead / BINS_PER_LEAD * (1.0 + 1e-12));
+            let binned = summed_score(&coarse, |_| true, lv, lead, &nodes, labels.len());
+            // The signal's score (≫ noise at 7.3 mm) loses ≤ 0.4 %; elsewhere
+            // the binned score is another draw of the same χ², so only
+            // its size is compared.
+            if lead == 7.3 {
+                assert!(want > 1000.0, "{want}");
+                assert!((binned - want).abs() <= 0.004 * want, "{binned} vs {want}");
+            } else {
+                assert!((binned - want).abs() <= 0.05 * want + 10.0, "{lead}: {binned} vs {want}");
+            }
+        }
+    }
+
+    #[test]
+    fn golden_section_finds_the_top_of_a_peak() {
+        let (x, y) = golden_max(|x| 3.0 - (x - 0.3).powi(2), -1.0, 2.0, 40);
+        assert!((x - 0.3).abs() < 1e-6 && (y - 3.0).abs() < 1e-10);
     }
 }

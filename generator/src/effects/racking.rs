@@ -81,7 +81,7 @@ impl Definition for Def {
                 detrend: false,
                 not_a_shape: true,
             };
-            let s = score(&d);
+            let s = score.score(&d);
             if best.as_ref().is_none_or(|b| s > b.0) {
                 best = Some((s, d));
             }

@@ -215,7 +215,7 @@ impl Definition for Def {
                 detrend: false,
                 not_a_shape: false,
             };
-            let s = score(&d) - if form { SKEW_CHI2 } else { 0.0 };
+            let s = score.score(&d) - if form { SKEW_CHI2 } else { 0.0 };
             if best.as_ref().is_none_or(|(b, _)| s > *b) {
                 best = Some((s, d));
             }

@@ -198,7 +198,7 @@ impl Definition for Def {
             if !super::any_entry(&d.rows) {
                 return;
             }
-            let s = score(&d);
+            let s = score.score(&d);
             if best.as_ref().is_none_or(|(b, _)| s > *b) {
                 *best = Some((s, d));
             }
@@ -261,7 +261,7 @@ impl Definition for Def {
         if matches!(Law::of(&d), Law::Temperature(_)) {
             return Some(d);
         }
-        let static_score = score(&build(ctx, Law::Static, false));
+        let static_score = score.score(&build(ctx, Law::Static, false));
         (s - static_score > STATIC_MARGIN).then_some(d)
     }
     fn fitted(&self, design: &Design, coef: &[f64]) -> Vec<Param> {
