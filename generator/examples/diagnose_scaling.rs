@@ -2,8 +2,8 @@
 //! campaign ([`gantrycomp::bench::diagnosis_campaign`]) of 10³ … N points
 //! on the built-in machine, each diagnosed once.
 //!
-//! Usage: `cargo run --release --example diagnose_scaling [MAX_POINTS]`
-//! (default 10⁶).
+//! Usage: `cargo run --release --example diagnose_scaling [MAX_POINTS]
+//! [MIN_POINTS]` (default 10⁶ and 10³).
 
 use gantrycomp::core::machine::Machine;
 use gantrycomp::input::{builtin, Measurements};
@@ -16,8 +16,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .map(|v| v.parse())
         .transpose()?
         .unwrap_or(1_000_000);
+    let min: usize = std::env::args()
+        .nth(2)
+        .map(|v| v.parse())
+        .transpose()?
+        .unwrap_or(1_000);
     let machine = Machine::builtin();
-    let mut n = 1_000;
+    let mut n = min;
     let mut last: Option<(usize, f64)> = None;
     while n <= max {
         let (cal, real) = gantrycomp::bench::diagnosis_campaign(

@@ -247,6 +247,17 @@ impl<'a> Baseline<'a> {
 
     /// The simulated value of point `p`.
     pub fn simulated(&self, machine: &Machine, p: &Point, with_shapes: bool) -> f64 {
+        if tool_index(p.component).is_none() {
+            // A component's own value needs only its own curve (and shape).
+            let model = self.model_for(p);
+            let mut v = model.value(p.component, p.pos_mm);
+            if with_shapes {
+                if let (Some(s), Some(a)) = (self.shapes.get(&p.component), p.component.moving_axis()) {
+                    v += s.eval(p.pos_mm[a.index()]);
+                }
+            }
+            return v;
+        }
         let e = self.errors(p, with_shapes);
         match tool_index(p.component) {
             Some(k) => {

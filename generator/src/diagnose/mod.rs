@@ -345,8 +345,6 @@ struct Gls<'a> {
 
 /// Diagnose, keeping what the plot needs.
 pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Result<Diagnosis> {
-    let t0 = std::time::Instant::now();
-    macro_rules! tm { ($l:expr) => { if std::env::var_os("GC_TIMING").is_some() { eprintln!("T {:>8.3} {}", t0.elapsed().as_secs_f64(), $l); } } }
     let model = ErrorModel::fit(cal, machine)?;
     let pts = diagnosed_points(real)?;
     let n = pts.len();
@@ -354,7 +352,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let stats = baseline::cal_stats(cal, &model);
     let jacobian: Vec<Vec<(Component, f64)>> =
         pts.iter().map(|p| baseline::jacobian(machine, p)).collect();
-    tm!("jacobian");
     let floor = noise::settle(
         machine,
         &model,
@@ -364,7 +361,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
         runs.len(),
         &jacobian,
     );
-    tm!("settle");
     let base = Baseline::new(&model, floor.shapes);
     let noise = floor.noise;
     let sigma = noise.lin.0;
@@ -376,29 +372,24 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     let calibration_temp_c = calibration_temp_c(cal);
 
     // The gap and where it lies.
-    tm!("simulate");
     let (gap, rss0_um) = gap_of(&sim.r_um);
     let where_ = where_cells(&pts, &sim.r_um, rss0_um);
     let lack_of_fit = lack_of_fit_notes(&base);
 
     // The baseline's columns, priors and features.
-    tm!("where");
     let (layout, prior) = nuisance::layout(&model, &base, &noise, &jacobian);
     let rows = nuisance::rows(&pts, &jacobian, &sd, &model, &base, &layout);
     let r: Vec<f64> = sim.r_um.iter().zip(&sd).map(|(x, s)| x / s).collect();
-    tm!("rows");
     let spread = uncertainty::spread(&rows, &prior, &layout.column_components());
 
     // Folds of runs, stratified by condition: runs sorted by component,
     // axis, direction, feed, the other axes' positions and time, dealt out
     // in turn.
-    tm!("spread");
     let (fold_of, folds, scheme) = folds(&pts, &runs, &run_of);
     let problem = lsq::Problem::new(layout.m0, rows, r, prior, fold_of, folds);
 
     // The estimate of σ² is itself uncertain: every test is an F test on
     // its degrees of freedom.
-    tm!("problem");
     let (rss_base, r0) = base_fit(&problem);
     let at_floor = rss_base <= threshold(n as f64, df_sigma, ALPHA);
     let gls = Gls {
@@ -424,21 +415,17 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
     // offset per run (a datum change between runs), a smooth shape per
     // measured component (a step, a bump)? The omnibus χ² test alone has
     // little power on many points.
-    tm!("basefit");
     let free = free::free_descriptions(&problem, &obs, &sd, rss_base, df_sigma);
     let something = !at_floor || free.any;
     let excess = (rss_base - n as f64).max(free.gain).max(1e-12);
-    tm!("free");
     let (scored, designs) = score::score_effects(&ctx, &gls, &r0, excess);
 
-    tm!("scored");
     let nruns = runs.len();
     let set_fit = if scored.is_empty() {
         None
     } else {
         set::attribute(&ctx, &gls, excess, nruns, designs)
     };
-    tm!("set");
     let (cause, after, top) = if scored.is_empty() && !something {
         let none = verdict::none(&base.shapes, &floor.r_poly, &gap, sigma);
         (vec![none], None, None)
@@ -460,7 +447,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
             None,
         )
     };
-    tm!("verdict");
     // A gap within the expected spread of the points (noise and the
     // calibration's own uncertainty) is no evidence of an effect.
     let judged_on = match (&set_fit, scored.first()) {
@@ -488,7 +474,6 @@ pub fn analyse(cal: &Measurements, real: &Measurements, machine: &Machine) -> Re
         }
         _ => (cause, after, top, set_fit),
     };
-    tm!("within");
     let verdict_is_effect = cause
         .first()
         .is_some_and(|c| c.effect != "none" && c.effect != "unexplained");

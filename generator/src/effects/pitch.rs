@@ -189,12 +189,16 @@ fn build(
     }
 }
 
-/// Bins per lead of the summed search: the points of a bin are scored as
-/// one at their mean position, which lowers the score of a sinusoid by
+/// Bins per lead of the summed refinement: the points of a bin are scored
+/// as one at their mean position, which lowers the score of a sinusoid by
 /// about `(2π·δ/lead)²/12` for a bin of width δ (≤ 0.3 % at δ ≤ lead/32;
 /// under noise alone the binned score is χ² with the same degrees of
 /// freedom, so the thresholds hold).
 const BINS_PER_LEAD: f64 = 32.0;
+/// Bins per lead of the coarse search, whose peak is then refined on the
+/// whole runs: ≤ 1.3 % lower (δ ≤ lead/16), about a tenth of the margin a
+/// peak needs over the largest of the trial leads under noise.
+const COARSE_BINS_PER_LEAD: f64 = 16.0;
 
 /// The points of one run that can show a pitch, summed in bins along the
 /// run: the sufficient statistics of the detrended score
@@ -427,12 +431,19 @@ fn summed_score(
         let mut fb = vec![0.0; n2 * 3];
         for (j, bin) in lv.v.chunks_exact(stride).enumerate() {
             g.clear();
+            // (Drives at the same mean position share the sinusoid.)
+            let mut last = (f64::NAN, 0.0, 0.0);
             for (ai, &p) in rs.pairs.iter().enumerate() {
                 if bin[lay.wx(ai)] <= 0.0 {
                     g.push([0.0, 0.0]);
                     continue;
                 }
-                let (mut sn, mut cs) = (w * bin[lay.x(ai)] / bin[lay.wx(ai)]).sin_cos();
+                let xm = bin[lay.x(ai)] / bin[lay.wx(ai)];
+                if xm != last.0 {
+                    let (a, b) = (w * xm).sin_cos();
+                    last = (xm, a, b);
+                }
+                let (mut sn, mut cs) = (last.1, last.2);
                 let (s0, s1) = lv.at[j * d + ai];
                 let table = &at_nodes[p / 2];
                 for &(kk, v) in &lv.absorbed[s0 as usize..s1 as usize] {
@@ -498,9 +509,9 @@ fn quadratic_gain(a: nalgebra::DMatrix<f64>, b: &nalgebra::DVector<f64>) -> f64 
     s
 }
 
-/// The level of bins no wider than `lead / BINS_PER_LEAD` (δ₀·2ˡ ≤ that).
-fn level_for(lead: f64, delta0: f64, levels: usize) -> usize {
-    let l = (lead / BINS_PER_LEAD / delta0).log2().floor();
+/// The level of bins no wider than `lead / per_lead` (δ₀·2ˡ ≤ that).
+fn level_for(lead: f64, per_lead: f64, delta0: f64, levels: usize) -> usize {
+    let l = (lead / per_lead / delta0).log2().floor();
     if l.is_finite() && l > 0.0 {
         (l as usize).min(levels.saturating_sub(1))
     } else {
@@ -508,9 +519,10 @@ fn level_for(lead: f64, delta0: f64, levels: usize) -> usize {
     }
 }
 
-/// The number of bin levels for leads up to `hi` from bins of `delta0`.
-fn levels_up_to(hi: f64, delta0: f64) -> usize {
-    let l = (hi / BINS_PER_LEAD / delta0).log2().floor();
+/// The number of bin levels for leads up to `hi` from bins of `delta0`,
+/// `per_lead` bins per lead.
+fn levels_up_to(hi: f64, per_lead: f64, delta0: f64) -> usize {
+    let l = (hi / per_lead / delta0).log2().floor();
     if l.is_finite() && l > 0.0 {
         l as usize + 1
     } else {
@@ -611,8 +623,8 @@ impl Definition for Def {
             if members.is_empty() {
                 continue;
             }
-            let delta0 = lo / BINS_PER_LEAD;
-            let levels = levels_up_to(hi, delta0);
+            let delta0 = lo / COARSE_BINS_PER_LEAD;
+            let levels = levels_up_to(hi, COARSE_BINS_PER_LEAD, delta0);
             let sums = {
                 let (r, sd) = score.gap();
                 run_sums(&seen, &members, r, sd, delta0, levels, &nodes)
@@ -622,7 +634,7 @@ impl Definition for Def {
                 summed_score(
                     &sums,
                     |_| true,
-                    level_for(lead, delta0, levels),
+                    level_for(lead, COARSE_BINS_PER_LEAD, delta0, levels),
                     lead,
                     &nodes,
                     k,
@@ -924,13 +936,13 @@ mod tests {
         let fine = run_sums(&seen, &members, &r, &sd, 1e-3, 1, &nodes);
         // Bins of lead/32 and wider: within the stated loss.
         let delta0 = 3.3 / BINS_PER_LEAD;
-        let levels = levels_up_to(100.0, delta0);
+        let levels = levels_up_to(100.0, BINS_PER_LEAD, delta0);
         let coarse = run_sums(&seen, &members, &r, &sd, delta0, levels, &nodes);
         for lead in [3.3, 7.3, 7.31, 19.0, 61.0] {
             let want = exact.score(&build(&ctx, &seen, &labels, &nodes, lead, 1.5, Some(&members)));
             let got = summed_score(&fine, |_| true, 0, lead, &nodes, labels.len());
             assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{lead}: {got} vs {want}");
-            let lv = level_for(lead, delta0, levels);
+            let lv = level_for(lead, BINS_PER_LEAD, delta0, levels);
             assert!(delta0 * 2f64.powi(lv as i32) <= lead / BINS_PER_LEAD * (1.0 + 1e-12));
             let binned = summed_score(&coarse, |_| true, lv, lead, &nodes, labels.len());
             // The signal's score (≫ noise at 7.3 mm) loses ≤ 0.4 %; elsewhere

@@ -117,17 +117,26 @@ fn pos_m(o: &super::Obs, c: Component) -> f64 {
 fn build(ctx: &Context<'_>, law: Law, slope: bool) -> Design {
     let mut cols = Columns::default();
     let mut rows = Rows::default();
+    // Each component's columns, looked up once (not per point).
+    let mut col_of: Vec<(Component, usize, Option<usize>)> = Vec::new();
     for (i, o) in ctx.obs.iter().enumerate() {
         let g = law.at(o);
         // Static growth: every point whose value holds a drive's
         // positioning error, whichever axis moved.
         for (c, w) in ctx.sources(i, &[Kind::Positioning], false) {
             let x = pos_m(o, c);
-            let j = cols.col(c.name());
+            let (j, js) = match col_of.iter().find(|e| e.0 == c) {
+                Some(&(_, j, js)) => (j, js),
+                None => {
+                    let j = cols.col(c.name());
+                    let js = slope.then(|| cols.col(&format!("{} slope", c.name())));
+                    col_of.push((c, j, js));
+                    (j, js)
+                }
+            };
             rows.push(j, w * x * g);
-            if slope {
-                let j = cols.col(&format!("{} slope", c.name()));
-                rows.push(j, w * x);
+            if let Some(js) = js {
+                rows.push(js, w * x);
             }
         }
         rows.end_row();
