@@ -3,9 +3,9 @@
 //! batches. (Runtime cycle figures: `cargo bench -p gantrycomp-tests`.)
 //!
 //! The diagnosis is timed on campaigns of 2 000, 10 000 and 100 000 points
-//! ([`diagnosis_campaign`]: the built-in machine with the feed-dependent
-//! error of its simulator, 36 runs; the largest one a dynamic laser capture
-//! at a 0.7 mm step), and on 200 000 rows in 18 181 runs of 11 points
+//! ([`diagnose_scaling`] of a [`diagnosis_campaign`]: the built-in machine
+//! with the feed-dependent error of its simulator, 36 runs of 10³ … 10⁶
+//! points in all; the largest a dynamic laser capture at a 0.07 mm step), and on 200 000 rows in 18 181 runs of 11 points
 //! ([`diagnose_many_runs`], with the peak memory).
 
 use crate::backend::templates::Templates;
@@ -364,20 +364,7 @@ pub fn run(measured_csv: &[u8], machine: &Machine) -> Result<Vec<Figure>> {
         .map(|t| t.values.len())
         .max()
         .unwrap_or(0);
-    for n in [2_000, 10_000, 100_000] {
-        let (cal, real) = diagnosis_campaign(measured_csv, machine, n, 7)?;
-        let cal = Measurements::from_bytes(cal.as_bytes(), Path::new("<bench calibration>"))?;
-        let real = Measurements::from_bytes(real.as_bytes(), Path::new("<bench campaign>"))?;
-        let batches = if n > 20_000 { 3 } else { 5 };
-        out.push(Figure {
-            name: format!("diagnose a {}-point campaign", real.points.len()),
-            ns_per_op: median_ns(1, batches, |k| {
-                for _ in 0..k {
-                    black_box(crate::diagnose::diagnose(&cal, &real, machine).ok());
-                }
-            }),
-        });
-    }
+    out.extend(diagnose_scaling(measured_csv, machine, 1_000_000)?);
     out.push(Figure {
         name: format!("{points}-point tables: plan + every output file but the card image"),
         ns_per_op: median_ns(1, 5, |n| {
@@ -389,6 +376,44 @@ pub fn run(measured_csv: &[u8], machine: &Machine) -> Result<Vec<Figure>> {
             }
         }),
     });
+    Ok(out)
+}
+
+/// The diagnosis of [`diagnosis_campaign`]s of 10³, 10⁴, … up to `max`
+/// points (a long dynamic capture: 36 runs of many points each), each
+/// timed once, with its peak resident memory (the campaign already read)
+/// and the growth of the time per ×10 points.
+pub fn diagnose_scaling(measured: &[u8], machine: &Machine, max: usize) -> Result<Vec<Figure>> {
+    let mut out = Vec::new();
+    let mut last: Option<f64> = None;
+    let mut n = 1_000;
+    while n <= max {
+        let (cal, real) = diagnosis_campaign(measured, machine, n, 7)?;
+        let cal = Measurements::from_bytes(cal.as_bytes(), Path::new("<bench calibration>"))?;
+        let real = Measurements::from_bytes(real.as_bytes(), Path::new("<bench campaign>"))?;
+        let before = peak_rss_mb(true);
+        let t = Instant::now();
+        let d = crate::diagnose::diagnose(&cal, &real, machine);
+        let ns_per_op = t.elapsed().as_nanos() as f64;
+        let peak = peak_rss_mb(false);
+        d?;
+        let memory = match (before, peak) {
+            (Some(b), Some(p)) => format!(", peak {p:.0} MB ({b:.0} MB before)"),
+            _ => String::new(),
+        };
+        let growth = last.map_or(String::new(), |l| {
+            format!(", ×{:.1} per ×10 points", ns_per_op / l)
+        });
+        out.push(Figure {
+            name: format!(
+                "diagnose a {}-point capture in 36 runs{growth}{memory}",
+                real.points.len()
+            ),
+            ns_per_op,
+        });
+        last = Some(ns_per_op);
+        n *= 10;
+    }
     Ok(out)
 }
 

@@ -39,8 +39,6 @@ const LEAD_RANGE_MM: [f64; 2] = [2.0, 100.0];
 pub const STEPS_PER_LEAD: f64 = 2.2;
 /// Length of the run windows of the coarse search, mm.
 const WINDOW_MM: f64 = 300.0;
-/// Local maxima of the coarse grid refined to their top.
-const PEAKS_REFINED: usize = 5;
 
 /// One point that can show a drive's pitch: a point of a run of a
 /// component holding a drive's positioning along the axis that moved,
@@ -530,35 +528,6 @@ fn levels_up_to(hi: f64, per_lead: f64, delta0: f64) -> usize {
     }
 }
 
-/// The maximum of `f` on `[a, b]` by golden section, `iters` steps:
-/// `(x, f(x))`.
-fn golden_max(mut f: impl FnMut(f64) -> f64, mut a: f64, mut b: f64, iters: usize) -> (f64, f64) {
-    let g = (5f64.sqrt() - 1.0) / 2.0;
-    let mut c = b - g * (b - a);
-    let mut d = a + g * (b - a);
-    let (mut fc, mut fd) = (f(c), f(d));
-    for _ in 0..iters {
-        if fc > fd {
-            b = d;
-            d = c;
-            fd = fc;
-            c = b - g * (b - a);
-            fc = f(c);
-        } else {
-            a = c;
-            c = d;
-            fc = fd;
-            d = a + g * (b - a);
-            fd = f(d);
-        }
-    }
-    if fc > fd {
-        (c, fc)
-    } else {
-        (d, fd)
-    }
-}
-
 /// Upper quantile of χ²(n) at z standard deviations (Wilson–Hilferty).
 fn chi2_quantile(n: f64, z: f64) -> f64 {
     let a = 2.0 / (9.0 * n);
@@ -629,8 +598,7 @@ impl Definition for Def {
                 let (r, sd) = score.gap();
                 run_sums(&seen, &members, r, sd, delta0, levels, &nodes)
             };
-            let at = |f: f64| {
-                let lead = 1.0 / f;
+            let at = |lead: f64| {
                 summed_score(
                     &sums,
                     |_| true,
@@ -640,40 +608,16 @@ impl Definition for Def {
                     k,
                 )
             };
-            // A grid uniform in 1/lead at a quarter of a peak's width over
-            // the window (1/WINDOW_MM), then each of the largest local
-            // maxima to its top by golden section.
-            let (f_lo, f_hi) = (1.0 / hi, 1.0 / lo);
-            let df = 1.0 / (2.0 * WINDOW_MM);
-            let m = ((f_hi - f_lo) / df).ceil().max(1.0) as usize;
-            let grid: Vec<(f64, f64)> = (0..=m)
+            // The trial leads of 0.5 % steps, each scored from the sums.
+            let best = (0..=n)
                 .map(|j| {
-                    let f = f_lo + (f_hi - f_lo) * j as f64 / m as f64;
-                    (f, at(f))
+                    let lead = lo * (hi / lo).powf(j as f64 / n as f64);
+                    (lead, at(lead))
                 })
-                .collect();
-            let mut peaks: Vec<(f64, f64)> = (0..grid.len())
-                .filter(|&j| {
-                    (j == 0 || grid[j - 1].1 <= grid[j].1)
-                        && (j + 1 == grid.len() || grid[j + 1].1 <= grid[j].1)
-                })
-                .map(|j| grid[j])
-                .collect();
-            peaks.sort_by(|a, b| b.1.total_cmp(&a.1));
-            peaks.truncate(PEAKS_REFINED);
-            let step = (f_hi - f_lo) / m as f64;
-            let best = peaks
-                .iter()
-                .map(|&(f, s0)| {
-                    let (a, b) = ((f - step).max(f_lo), (f + step).min(f_hi));
-                    let (fb, sb) = golden_max(at, a, b, 16);
-                    if sb > s0 {
-                        (1.0 / fb, sb)
-                    } else {
-                        (1.0 / f, s0)
-                    }
-                })
-                .max_by(|a, b| a.1.total_cmp(&b.1));
+                .fold(None, |b: Option<(f64, f64)>, (l, s)| match b {
+                    Some((_, bs)) if bs >= s => b,
+                    _ => Some((l, s)),
+                });
             let Some((lead, s)) = best else { continue };
             let sources = (k / 2).max(1);
             // A peak among n + 1 trial leads: the largest of about n
@@ -688,10 +632,10 @@ impl Definition for Def {
         // trial leads is no evidence of a screw.
         let (lead0, _) = found?;
         // Refine on the whole of every run that resolves the lead: long
-        // runs pin it to a part in 10⁴ or better. A grid of 21 leads over
-        // ±1 %, then golden section around the best.
+        // runs pin it to a part in 10⁴ or better.
         let lead = {
-            let lmax = lead0 * 1.01;
+            // The grids below reach at most 1.248 % from `lead0`.
+            let lmax = lead0 * 1.013;
             let members: Vec<usize> = (0..seen.len())
                 .filter(|&m| {
                     ctx.runs[seen[m].run]
@@ -699,7 +643,7 @@ impl Definition for Def {
                         .is_some_and(|st| st <= lmax / STEPS_PER_LEAD * (1.0 + 1e-9))
                 })
                 .collect();
-            let delta0 = lead0 * 0.99 / BINS_PER_LEAD;
+            let delta0 = lead0 * 0.987 / BINS_PER_LEAD;
             let sums = {
                 let (r, sd) = score.gap();
                 run_sums(&seen, &members, r, sd, delta0, 1, &nodes)
@@ -718,20 +662,23 @@ impl Definition for Def {
                     k,
                 )
             };
-            let mut best = (lead0, f64::NEG_INFINITY);
-            for j in 0..=20 {
-                let l = lead0 * (1.0 + 0.01 * (j as f64 / 10.0 - 1.0));
-                let s = at(l);
-                if s > best.1 {
-                    best = (l, s);
+            // Grids of 21 leads over ±1 %, then ±0.2 %, ±0.04 % and
+            // ±0.008 % around the best.
+            let mut lead = lead0;
+            let mut half = 0.01;
+            for _ in 0..4 {
+                let mut best = (lead, f64::NEG_INFINITY);
+                for j in 0..=20 {
+                    let l = lead * (1.0 + half * (j as f64 / 10.0 - 1.0));
+                    let s = at(l);
+                    if s > best.1 {
+                        best = (l, s);
+                    }
                 }
+                lead = best.0;
+                half /= 5.0;
             }
-            let (l, s) = golden_max(at, best.0 * 0.999, best.0 * 1.001, 24);
-            if s > best.1 {
-                l
-            } else {
-                best.0
-            }
+            lead
         };
         // The lead's standard error from the curvature of the score (the
         // drop of the objective, σ²) at its peak: the objective rises by
@@ -955,11 +902,5 @@ mod tests {
                 assert!((binned - want).abs() <= 0.05 * want + 10.0, "{lead}: {binned} vs {want}");
             }
         }
-    }
-
-    #[test]
-    fn golden_section_finds_the_top_of_a_peak() {
-        let (x, y) = golden_max(|x| 3.0 - (x - 0.3).powi(2), -1.0, 2.0, 40);
-        assert!((x - 0.3).abs() < 1e-6 && (y - 3.0).abs() < 1e-10);
     }
 }
