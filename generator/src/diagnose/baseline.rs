@@ -252,7 +252,9 @@ impl<'a> Baseline<'a> {
             let model = self.model_for(p);
             let mut v = model.value(p.component, p.pos_mm);
             if with_shapes {
-                if let (Some(s), Some(a)) = (self.shapes.get(&p.component), p.component.moving_axis()) {
+                if let (Some(s), Some(a)) =
+                    (self.shapes.get(&p.component), p.component.moving_axis())
+                {
                     v += s.eval(p.pos_mm[a.index()]);
                 }
             }

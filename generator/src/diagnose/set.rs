@@ -525,10 +525,10 @@ pub(super) fn attribute(
         for (alt, _) in close {
             let res = residual(gls, fit.as_ref());
             let mut score = Quick {
-            r: &res,
-            sd: gls.sd,
-            obs: gls.obs,
-        };
+                r: &res,
+                sd: gls.sd,
+                obs: gls.obs,
+            };
             let Some(design) = alt
                 .definition()
                 .design(ctx, &mut score)

@@ -288,9 +288,11 @@ fn run_sums(
         let d = pairs.len();
         let lay = Layout { d };
         let stride = Level::stride(d);
-        let (lo, hi) = ms.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &m| {
-            (a.min(seen[m].pos), b.max(seen[m].pos))
-        });
+        let (lo, hi) = ms
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &m| {
+                (a.min(seen[m].pos), b.max(seen[m].pos))
+            });
         let u_of = |x: f64| {
             if hi > lo {
                 2.0 * (x - lo) / (hi - lo) - 1.0
@@ -793,13 +795,23 @@ mod tests {
     /// Two runs of EXX1 along X (1.5 mm steps, 0 … 300 mm, one each way)
     /// with a calibrated table at 100 mm spacing; a gap of a 7.3 mm
     /// sinusoid, a drift and uneven noise; σ 1 and 0.5 µm.
-    fn campaign() -> (Vec<Obs>, Vec<RunInfo>, Vec<Vec<(Component, f64)>>, Vec<f64>, Vec<f64>) {
+    fn campaign() -> (
+        Vec<Obs>,
+        Vec<RunInfo>,
+        Vec<Vec<(Component, f64)>>,
+        Vec<f64>,
+        Vec<f64>,
+    ) {
         let mut obs = Vec::new();
         let (mut r, mut sd) = (Vec::new(), Vec::new());
         let mut state = 12345u64;
         for run in 0..2 {
             for j in 0..=200 {
-                let x = if run == 0 { 1.5 * j as f64 } else { 300.0 - 1.5 * j as f64 };
+                let x = if run == 0 {
+                    1.5 * j as f64
+                } else {
+                    300.0 - 1.5 * j as f64
+                };
                 obs.push(Obs {
                     component: Component::EXX1,
                     axis: Some(Axis::X),
@@ -810,7 +822,9 @@ mod tests {
                     pos_mm: [x, 0.0, 0.0],
                     run,
                 });
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
                 let noise = (state >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
                 let s = if run == 0 { 1.0 } else { 0.5 };
                 sd.push(s);
@@ -886,9 +900,20 @@ mod tests {
         let levels = levels_up_to(100.0, BINS_PER_LEAD, delta0);
         let coarse = run_sums(&seen, &members, &r, &sd, delta0, levels, &nodes);
         for lead in [3.3, 7.3, 7.31, 19.0, 61.0] {
-            let want = exact.score(&build(&ctx, &seen, &labels, &nodes, lead, 1.5, Some(&members)));
+            let want = exact.score(&build(
+                &ctx,
+                &seen,
+                &labels,
+                &nodes,
+                lead,
+                1.5,
+                Some(&members),
+            ));
             let got = summed_score(&fine, |_| true, 0, lead, &nodes, labels.len());
-            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{lead}: {got} vs {want}");
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{lead}: {got} vs {want}"
+            );
             let lv = level_for(lead, BINS_PER_LEAD, delta0, levels);
             assert!(delta0 * 2f64.powi(lv as i32) <= lead / BINS_PER_LEAD * (1.0 + 1e-12));
             let binned = summed_score(&coarse, |_| true, lv, lead, &nodes, labels.len());
@@ -899,7 +924,10 @@ mod tests {
                 assert!(want > 1000.0, "{want}");
                 assert!((binned - want).abs() <= 0.004 * want, "{binned} vs {want}");
             } else {
-                assert!((binned - want).abs() <= 0.05 * want + 10.0, "{lead}: {binned} vs {want}");
+                assert!(
+                    (binned - want).abs() <= 0.05 * want + 10.0,
+                    "{lead}: {binned} vs {want}"
+                );
             }
         }
     }
