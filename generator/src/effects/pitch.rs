@@ -792,16 +792,19 @@ mod tests {
     use crate::effects::{Obs, RunInfo, Scorer};
     use std::collections::BTreeMap;
 
-    /// Two runs of EXX1 along X (1.5 mm steps, 0 … 300 mm, one each way)
-    /// with a calibrated table at 100 mm spacing; a gap of a 7.3 mm
-    /// sinusoid, a drift and uneven noise; σ 1 and 0.5 µm.
-    fn campaign() -> (
+    /// Points, runs, Jacobian, scaled gap and σ of a test campaign.
+    type Campaign = (
         Vec<Obs>,
         Vec<RunInfo>,
         Vec<Vec<(Component, f64)>>,
         Vec<f64>,
         Vec<f64>,
-    ) {
+    );
+
+    /// Two runs of EXX1 along X (1.5 mm steps, 0 … 300 mm, one each way)
+    /// with a calibrated table at 100 mm spacing; a gap of a 7.3 mm
+    /// sinusoid, a drift and uneven noise; σ 1 and 0.5 µm.
+    fn campaign() -> Campaign {
         let mut obs = Vec::new();
         let (mut r, mut sd) = (Vec::new(), Vec::new());
         let mut state = 12345u64;
