@@ -709,6 +709,25 @@ fn lack_of_fit_notes(base: &Baseline<'_>) -> Vec<LackOfFitNote> {
         .collect()
 }
 
+/// The quick score ([`quick_score`]) against one residual.
+pub(crate) struct Quick<'a> {
+    /// The residual, scaled by 1/σ.
+    pub(crate) r: &'a [f64],
+    /// σ of each point.
+    pub(crate) sd: &'a [f64],
+    /// The observations.
+    pub(crate) obs: &'a [Obs],
+}
+
+impl crate::effects::Scorer for Quick<'_> {
+    fn score(&mut self, d: &Design) -> f64 {
+        quick_score(d, self.r, self.sd, self.obs)
+    }
+    fn gap(&self) -> (&[f64], &[f64]) {
+        (self.r, self.sd)
+    }
+}
+
 /// `bᵀ(FᵀF)⁺b` with `b = Fᵀr0`: how far design `d` alone lowers the
 /// baseline's residual `r0` (scaled by 1/σ), in units of σ². With
 /// `d.detrend`, a quadratic along each run is taken out of features and
