@@ -610,8 +610,12 @@ fn canonical(f: &Curve) -> Curve {
 /// once. Sampling is most of the cost of a resampling.
 #[derive(Default)]
 pub struct Envelopes {
-    done: Mutex<Vec<(Curve, f64, f64, Arc<Local>)>>,
+    done: Mutex<Vec<Sampled>>,
 }
+
+/// A canonical curve, the range `[a, b]` (mm) it was sampled over, and its
+/// envelope.
+type Sampled = (Curve, f64, f64, Arc<Local>);
 
 impl Envelopes {
     /// The envelope of `f` over `[a, b]`, sampled on first use.
@@ -857,7 +861,11 @@ fn greedy(
             // and bisected below the walk's answer in the rare case that
             // the rounding of a cell's end put it one sample too far.
             let mut v = reach(locals, x, end, eps, &mut walks);
-            if !(interval(x, v) <= eps) {
+            // A NaN interval counts as too far.
+            if interval(x, v)
+                .partial_cmp(&eps)
+                .is_none_or(|o| o == std::cmp::Ordering::Greater)
+            {
                 let (mut lo, mut hi) = (0.0, v - x);
                 for _ in 0..42 {
                     let mid = 0.5 * (lo + hi);
