@@ -277,8 +277,17 @@ fn d2_the_committed_outputs_carry_their_manifests() {
     // CI regenerates out/ and checks it is unchanged: the manifests must be
     // there and list exactly the files next to them (the other folders'
     // files excepted).
+    // `loop/` is the README's loop: `generate --effects` into it, `simulate
+    // --effects` into `loop/sim`, and the effects file `diagnose` wrote (a
+    // single-file output, which no manifest lists).
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../out/paper-machine");
-    for (folder, command) in [("", "generate"), ("sim", "simulate"), ("report", "report")] {
+    for (folder, command) in [
+        ("", "generate"),
+        ("sim", "simulate"),
+        ("report", "report"),
+        ("loop", "generate"),
+        ("loop/sim", "simulate"),
+    ] {
         let dir = root.join(folder);
         let text = std::fs::read_to_string(dir.join(".gantrycomp-manifest")).unwrap();
         let listed: BTreeSet<String> = text
@@ -289,7 +298,11 @@ fn d2_the_committed_outputs_carry_their_manifests() {
         let files: BTreeSet<String> = tree(&dir)
             .into_iter()
             .filter(|f| {
-                !f.starts_with("sim/") && !f.starts_with("report/") && !f.ends_with("manifest")
+                !f.starts_with("sim/")
+                    && !f.starts_with("report/")
+                    && !f.starts_with("loop/")
+                    && !f.ends_with("manifest")
+                    && (folder != "loop" || f != "effects.toml")
             })
             .collect();
         assert_eq!(listed, files, "{folder}");

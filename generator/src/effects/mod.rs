@@ -20,6 +20,7 @@
 pub mod abbe;
 pub mod file;
 pub mod pitch;
+pub(crate) mod quick;
 pub mod racking;
 pub mod reversal;
 pub mod sag;

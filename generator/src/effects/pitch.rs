@@ -855,7 +855,7 @@ mod tests {
 
     impl Scorer for Exact<'_> {
         fn score(&mut self, d: &Design) -> f64 {
-            crate::diagnose::Quick {
+            crate::effects::quick::Quick {
                 r: self.r,
                 sd: self.sd,
                 obs: self.obs,

@@ -636,6 +636,15 @@ impl CompensationPlan {
             }
             Source::TimeTable { table } => self.time_tables[*table].interpolate(inputs.t_on_s),
         };
+        self.term_product(t, v, inputs)
+    }
+
+    /// `((gain · v) · lever) · input` of term `t` at `inputs` for its
+    /// source's value `v`: the product of [`CompensationPlan::term_um_at`],
+    /// in its order (what a backend that evaluates the source itself
+    /// multiplies it by).
+    pub fn term_product(&self, t: &Term, v: f64, inputs: &PlanInputs) -> f64 {
+        let q_mm = inputs.q_mm;
         let lever = t.lever.as_ref().map_or(1.0, |l| {
             1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| q_mm[a.index()]))
         });

@@ -111,39 +111,13 @@ impl rt::Offsets<f64> for WithTerms<'_> {
                 *r += match t.source {
                     // A position table's value as the runtime evaluated it
                     // (the block's `t<i>`), in its master's direction.
-                    Source::Table { table } => product(
-                        t,
-                        scratch[table],
-                        &inputs,
-                        self.plan.limits.direction_hysteresis_mm_min,
-                    ),
+                    Source::Table { table } => self.plan.term_product(t, scratch[table], &inputs),
                     _ => self.plan.term_um_at(t, &inputs),
                 };
             }
         }
         (raw, outside || Self::outside_2d(self.plan, q))
     }
-}
-
-/// `((gain · v) · lever) · input` of term `t` at `inputs` for the value
-/// `v`: the product of [`CompensationPlan::term_um_at`], in its order.
-pub fn product(t: &Term, v: f64, inputs: &PlanInputs, hysteresis_mm_min: f64) -> f64 {
-    let q_mm = inputs.q_mm;
-    let lever = t.lever.as_ref().map_or(1.0, |l| {
-        1e-3 * (l.offset_mm + l.axis.map_or(0.0, |a| q_mm[a.index()]))
-    });
-    let input = match &t.input {
-        None => 1.0,
-        Some(Input::Velocity { axis }) => 1e-3 * inputs.v_mm_min[axis.index()],
-        Some(Input::Temperature {
-            sensor,
-            reference_c,
-        }) => inputs.temp_c[*sensor] - reference_c,
-        Some(Input::Direction { axis }) => {
-            crate::plan::direction_input(inputs.v_mm_min[axis.index()], hysteresis_mm_min)
-        }
-    };
-    t.gain * v * lever * input
 }
 
 /// A table of format 2 as its fill function prints it (the fields of the
