@@ -905,7 +905,7 @@ fn d10_a_plan_over_the_card_limit_is_refused_at_generate() {
         &o,
         1,
         &[
-            "at most 16 tables, 64 terms and 2048 values",
+            "at most 32 tables, 64 terms and 4096 values",
             "GC_MAX_VALUES",
             "axes.x.cam_spacing_mm",
         ],
@@ -932,7 +932,7 @@ fn d10_a_plan_over_the_card_limit_is_refused_at_generate() {
             "f32",
         ],
     );
-    failed_with(&o, 1, &["2048 values"]);
+    failed_with(&o, 1, &["4096 values"]);
     let o = run_in(&d, &["eval", "--plan", &plan, "--positions", &pos]);
     assert!(o.status.success(), "{}", stderr(&o));
     // The header and the runtime agree on the limit.
@@ -1188,7 +1188,7 @@ fn bad_inputs() -> Vec<Bad> {
             "cam spacing over the card",
             "cam_spacing_mm = 20.0",
             "cam_spacing_mm = 2.0",
-            "2048 values",
+            "4096 values",
         ),
         machine(
             "cam spacing inf",

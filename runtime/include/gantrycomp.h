@@ -16,13 +16,13 @@
 extern "C" {
 #endif
 
-#define GC_ENGINE_SIZE 32768
+#define GC_ENGINE_SIZE 49152
 
 /* The largest plan an image may hold (GC_TOO_LARGE beyond); gantrycomp
  * generate refuses a plan over these limits. */
-#define GC_MAX_TABLES 16
+#define GC_MAX_TABLES 32
 #define GC_MAX_TERMS 64
-#define GC_MAX_VALUES 2048
+#define GC_MAX_VALUES 4096
 /* Temperature inputs of a plan (gc_engine_cycle_inputs' temp_c). */
 #define GC_MAX_TEMPERATURES 4
 

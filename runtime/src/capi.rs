@@ -24,7 +24,7 @@ pub const GC_TEMPERATURES: usize = MAX_TEMPERATURES;
 /// Bytes the C side reserves for a [`GcEngine`] (the header's
 /// `GC_ENGINE_SIZE`): an upper bound of its size on every target, checked at
 /// compile time.
-pub const GC_ENGINE_STORAGE: usize = 32768;
+pub const GC_ENGINE_STORAGE: usize = 49152;
 /// Size of [`GcEngine`] on this target.
 pub const GC_ENGINE_SIZE: usize = core::mem::size_of::<GcEngine>();
 const _: () = assert!(GC_ENGINE_SIZE <= GC_ENGINE_STORAGE);

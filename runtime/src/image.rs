@@ -48,13 +48,13 @@ use crate::Real;
 /// the C API's buffers (`GC_MAX_TABLES` in `include/gantrycomp.h`).
 /// `gantrycomp generate` refuses a plan over any of these limits, and
 /// `gantrycomp eval --path f32` loads images into buffers of these sizes.
-pub const CARD_MAX_TABLES: usize = 16;
+pub const CARD_MAX_TABLES: usize = 32;
 /// Most terms of a plan an axis card loads (`GC_MAX_TERMS`).
 pub const CARD_MAX_TERMS: usize = 64;
 /// Most table values (values, slopes, curvatures, reverse arrays and grid
 /// positions together) of a plan an axis card loads (`GC_MAX_VALUES`):
-/// 8 KiB of f32 per buffer, two buffers for the plan swap.
-pub const CARD_MAX_VALUES: usize = 2048;
+/// 16 KiB of f32 per buffer, two buffers for the plan swap.
+pub const CARD_MAX_VALUES: usize = 4096;
 /// The plan storage of an axis card: [`PlanBuf`] at the card limits.
 pub type CardPlanBuf<T> = PlanBuf<T, CARD_MAX_TABLES, CARD_MAX_TERMS, CARD_MAX_VALUES>;
 

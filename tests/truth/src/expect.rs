@@ -110,6 +110,13 @@ pub fn expect_json(c: &Campaign) -> String {
         }
     }
     s.push_str(&format!(",\n  \"notes\": \"{}\"", esc(&c.notes)));
+    // Optional: only a case built with other options says so.
+    if c.effect_scale != 1.0 {
+        s.push_str(&format!(",\n  \"effect_scale\": {}", jnum(c.effect_scale)));
+    }
+    if !c.effect_applied {
+        s.push_str(",\n  \"effect_applied\": false");
+    }
     let t = &c.machine.truth;
     s.push_str(&format!(
         ",\n  \"geometry\": \"{}\",\n  \"index\": {},\n  \"seed\": {},\n  \"noise_um\": {},\n  \"noise_urad\": {},\n  \"calibration\": {{\"passes\": {}, \"temp_c\": {}, \"feed_mm_min\": [{}], \"reference_mm\": [{}], \"step_mm\": [{}], \"angular_step_mm\": [{}]}}",

@@ -70,6 +70,11 @@ pub struct Campaign {
     pub noise_urad: f64,
     /// Passes over every calibration condition (1 or 2).
     pub calibration_passes: usize,
+    /// The [`Options::effect_scale`] the case was built with.
+    pub effect_scale: f64,
+    /// Whether the effects are in the files and the machine
+    /// ([`Options::effect`]).
+    pub effect_applied: bool,
     /// The machine as it really is (with the effects that [`Options`] let
     /// into the files).
     pub machine: TruthMachine,
@@ -241,6 +246,10 @@ pub struct Options {
     /// With `effect`: add only this one of [`Campaign::effects`] (by index,
     /// largest first).
     pub only_effect: Option<usize>,
+    /// Every effect multiplied by this after its sizing (1: the sizes of
+    /// the case kinds, 3–10 × noise for a single effect; the loop's
+    /// realistic sizes take more). Positive and finite.
+    pub effect_scale: f64,
 }
 
 impl Default for Options {
@@ -249,6 +258,7 @@ impl Default for Options {
             noise: true,
             effect: true,
             only_effect: None,
+            effect_scale: 1.0,
         }
     }
 }

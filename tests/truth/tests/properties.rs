@@ -623,3 +623,33 @@ fn foreign_effects_are_a_step_and_a_datum_change() {
         }
     }
 }
+
+#[test]
+fn effect_scale_multiplies_the_effect_at_the_held_out_states() {
+    // The effects whose size is one linear parameter (an Abbe case scales
+    // the angular curves instead): the held-out error the effect adds grows
+    // by the scale, and without the effect the machine is the same.
+    let opts = |effect_scale: f64, effect: bool| Options {
+        noise: false,
+        effect,
+        effect_scale,
+        ..Options::default()
+    };
+    for kind in ["reversal", "servo_lag", "thermal_temp", "racking", "sag"] {
+        let added = |k: f64| {
+            let on = campaign(kind, 1, 4, opts(k, true)).uncompensated_um();
+            let off = campaign(kind, 1, 4, opts(k, false)).uncompensated_um();
+            assert_eq!(off, campaign(kind, 1, 4, opts(1.0, false)).uncompensated_um());
+            on.iter()
+                .zip(&off)
+                .flat_map(|(a, b)| (0..3).map(move |i| a[i] - b[i]))
+                .collect::<Vec<f64>>()
+        };
+        let (one, three) = (added(1.0), added(3.0));
+        let largest = one.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        assert!(largest > 0.1, "{kind}: the effect shows at the held-out states ({largest} µm)");
+        for (a, b) in one.iter().zip(&three) {
+            assert!((b - 3.0 * a).abs() <= 1e-9 * (1.0 + b.abs()), "{kind}: {b} against 3 × {a}");
+        }
+    }
+}

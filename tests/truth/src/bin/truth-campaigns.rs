@@ -8,7 +8,10 @@
 //!    [--geometry varied|wide|all] [--kind KIND]...`
 //!   (N cases per single kind, default 24; M per pair kind, default 4; seed
 //!   default 1; both geometries by default; KIND a kind, `singles`, `pairs`
-//!   or `legacy` — the first suite's twelve kinds.)
+//!   or `legacy` — the first suite's twelve kinds.) `--effect-scale K`
+//!   multiplies every effect after its sizing; `--no-effect` writes the same
+//!   cases without their effects (the same machine, noise and states: the
+//!   floor a plan reaches where there is nothing to diagnose).
 //!
 //!   `truth-campaigns tool-centre --case DIR --eval EVAL.csv [--out FILE]`
 //!   (EVAL.csv: what `gantrycomp eval --plan P --positions DIR/held_out.csv`
@@ -22,7 +25,7 @@ use gantrycomp_truth::{
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-const USAGE: &str = "usage: truth-campaigns --out DIR [--cases N] [--pairs M] [--seed S] [--geometry varied|wide|all] [--kind KIND]...\n       truth-campaigns tool-centre --case DIR --eval EVAL.csv [--out FILE]";
+const USAGE: &str = "usage: truth-campaigns --out DIR [--cases N] [--pairs M] [--seed S] [--geometry varied|wide|all] [--kind KIND]... [--effect-scale K] [--no-effect]\n       truth-campaigns tool-centre --case DIR --eval EVAL.csv [--out FILE]";
 
 fn main() -> ExitCode {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -65,6 +68,7 @@ fn write_suite(args: &[String]) -> Result<(), Fail> {
     let (mut cases, mut pairs, mut seed) = (24usize, 4usize, 1u64);
     let mut geometries = Geometry::ALL.to_vec();
     let mut only: Vec<&'static str> = Vec::new();
+    let mut opts = Options::default();
     let mut it = args.iter();
     while let Some(a) = it.next() {
         match a.as_str() {
@@ -72,6 +76,16 @@ fn write_suite(args: &[String]) -> Result<(), Fail> {
             "--cases" => cases = number(value(&mut it, a)?, a)?,
             "--pairs" => pairs = number(value(&mut it, a)?, a)?,
             "--seed" => seed = number(value(&mut it, a)?, a)?,
+            "--effect-scale" => {
+                opts.effect_scale = number(value(&mut it, a)?, a)?;
+                if !(opts.effect_scale.is_finite() && opts.effect_scale > 0.0) {
+                    return Err(usage(format!(
+                        "--effect-scale {}: a positive number",
+                        opts.effect_scale
+                    )));
+                }
+            }
+            "--no-effect" => opts.effect = false,
             "--geometry" => {
                 let v = value(&mut it, a)?;
                 geometries = match v {
@@ -107,7 +121,7 @@ fn write_suite(args: &[String]) -> Result<(), Fail> {
         .filter(|s| only.is_empty() || only.contains(&s.kind.as_str()))
         .collect();
     for s in &specs {
-        let c = case(s, Options::default());
+        let c = case(s, opts);
         write_case(&out, &c)
             .map_err(|e| (1, format!("writing {}: {e}", out.join(&c.name).display())))?;
     }
@@ -164,7 +178,18 @@ fn rebuild(dir: &std::path::Path) -> Result<gantrycomp_truth::Campaign, Fail> {
             .map_err(|_| bad("seed", "not a whole number"))?,
         geometry,
     };
-    let c = case(&spec, Options::default());
+    // Optional keys: absent in a case of the default options.
+    let opts = Options {
+        effect_scale: match json_field(&expect, "effect_scale") {
+            Some(v) => v
+                .parse()
+                .map_err(|_| bad("effect_scale", "not a number"))?,
+            None => 1.0,
+        },
+        effect: json_field(&expect, "effect_applied") != Some("false"),
+        ..Options::default()
+    };
+    let c = case(&spec, opts);
     if c.name != field("case")? || c.held_out_csv != read("held_out.csv")? {
         return Err((
             1,

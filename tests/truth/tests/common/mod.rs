@@ -101,6 +101,7 @@ pub fn noise_free() -> Options {
         noise: false,
         effect: true,
         only_effect: None,
+        ..Options::default()
     }
 }
 
@@ -109,6 +110,7 @@ pub fn without_effect() -> Options {
         noise: false,
         effect: false,
         only_effect: None,
+        ..Options::default()
     }
 }
 
