@@ -683,3 +683,46 @@ proptest! {
         }
     }
 }
+
+/// A thermal rate with `until_s` (what `diagnose` writes for a drift that
+/// only grows within the data): the plan follows `r·q/1000·t/3600` up to
+/// `until_s` and holds the value it reached after it, on the reference and
+/// the runtime alike; without `until_s` the plan refuses it.
+#[test]
+fn a_thermal_rate_follows_its_rate_and_holds_after_until_s() {
+    use gantrycomp::effects::file::Compensation;
+    use gantrycomp::effects::Drive;
+    use gantrycomp::plan::{build_plan_with, EffectSet};
+    let (r, until_s) = (1.8, 20_000.0);
+    let b = gantrycomp_tests::builtin();
+    let with = |until_s: Option<f64>| {
+        let effects = [Compensation::ThermalRate {
+            drive: Drive::X2,
+            um_per_m_per_h: r,
+            until_s,
+        }];
+        let set = EffectSet {
+            effects: &effects,
+            temperature_range_c: [0.0, 60.0],
+        };
+        build_plan_with(&b.model, &b.machine, &set)
+    };
+    assert!(with(None).is_err());
+    let plan = with(Some(until_s)).unwrap();
+    let rp = RuntimePlan::from_plan(&plan).unwrap();
+    let view = rp.view().unwrap();
+    let x2 = plan.slaves.iter().position(|s| s.name == "X2").unwrap();
+    let mut scratch = [0.0; gantrycomp_runtime::plan::SCRATCH_SLOTS];
+    for (q, t) in [(0.0, 5000.0), (1234.5, 0.0), (1234.5, 7200.0), (1800.0, 20_000.0), (1800.0, 90_000.0)] {
+        let mut at = |t_on: f64| {
+            let (xs, pi) = states([q, 400.0, 10.0], [0.0; 3], [20.0, 20.0], t_on, [false; 3]);
+            let g = view.raw_offsets_at(&xs, [false; 3], &mut scratch).0[x2];
+            (plan.offset_um_at(&plan.slaves[x2], &pi), g)
+        };
+        let ((ref0, rt0), (ref1, rt1)) = (at(0.0), at(t));
+        // The compensation subtracts the drift: −r·q/1000·min(t, until)/3600.
+        let want = -r * q / 1000.0 * t.min(until_s) / 3600.0;
+        assert!((ref1 - ref0 - want).abs() <= 1e-9, "reference at {q} mm, {t} s: {} vs {want}", ref1 - ref0);
+        assert!((rt1 - rt0 - want).abs() <= 1e-9, "runtime at {q} mm, {t} s: {} vs {want}", rt1 - rt0);
+    }
+}

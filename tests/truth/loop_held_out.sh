@@ -8,11 +8,11 @@
 # SCALE=K multiplies every effect (truth-campaigns --effect-scale; 1: the
 # suite's 3–10 × noise, 5: about the paper's servo lag).
 G=${G:-$PWD/target/release/gantrycomp}; T=${T:-$PWD/target/release/truth-campaigns}
-root=${1:?usage: [SCALE=K] [CASES=N] tests/truth/loop_held_out.sh OUT_DIR (from the repository root, after cargo build --release -p gantrycomp -p gantrycomp-truth)}; cases=${CASES:-8}; scale=${SCALE:-1}
+root=${1:?usage: [SCALE=K] [CASES=N] [KINDS="racking sag"] tests/truth/loop_held_out.sh OUT_DIR (from the repository root, after cargo build --release -p gantrycomp -p gantrycomp-truth)}; cases=${CASES:-8}; scale=${SCALE:-1}
 # A fresh folder only: nothing of the caller's is ever removed.
 if [ -e "$root" ] && [ -n "$(ls -A "$root")" ]; then echo "$root is not empty" >&2; exit 2; fi
 mkdir -p "$root"
-for k in reversal servo_lag thermal_temp thermal_time pitch_fine racking sag abbe; do
+for k in ${KINDS:-reversal servo_lag thermal_temp thermal_time pitch_fine racking sag abbe}; do
   $T --out "$root/$k" --cases "$cases" --kind "$k" --geometry varied --seed 1 --effect-scale "$scale" >/dev/null 2>&1
   $T --out "$root/$k-floor" --cases "$cases" --kind "$k" --geometry varied --seed 1 --effect-scale "$scale" --no-effect >/dev/null 2>&1
   for d in "$root/$k"/*/; do

@@ -127,7 +127,7 @@ pub fn effects_file(report: &Report, machine: &str, fitted_on: &str) -> EffectsF
             // A drift that grows without end has no compensation a plan can
             // hold (`generate` refuses it): named, so that the rest of the
             // file still goes into the plan.
-            if matches!(e, Compensation::ThermalRate { .. }) {
+            if matches!(e, Compensation::ThermalRate { until_s: None, .. }) {
                 file.comments.push(format!(
                     "not written (a drift that grows without end cannot be compensated: log the \
                      machine temperature for the temperature form, or measure until the warm-up \

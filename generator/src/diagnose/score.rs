@@ -1,7 +1,7 @@
 //! Scoring every effect of the library against the baseline.
 
 use super::{lsq, threshold, Gls, Quick, ALPHA};
-use crate::effects::{Context, Design, EffectKind, Rows};
+use crate::effects::{Context, Design, EffectKind, Rows, Scorer};
 
 /// An effect that lowers the gap significantly, with its fit.
 pub(super) struct Scored {
@@ -59,15 +59,72 @@ pub(super) fn designs_on(
 }
 
 /// The design of `kind` on the residual `r` (scaled by 1/σ).
-fn design_one(ctx: &Context<'_>, gls: &Gls<'_>, r: &[f64], kind: EffectKind) -> Option<Design> {
-    let mut score = Quick {
+pub(super) fn design_one(
+    ctx: &Context<'_>,
+    gls: &Gls<'_>,
+    r: &[f64],
+    kind: EffectKind,
+) -> Option<Design> {
+    let quick = Quick {
         r,
         sd: gls.sd,
         obs: gls.obs,
     };
-    kind.definition()
-        .design(ctx, &mut score)
-        .map(Design::compact)
+    let def = kind.definition();
+    // The forms of these kinds share much with the baseline's own columns
+    // (a static scale of a drive, the calibrated drive curves, the
+    // squareness): scored alone on the baseline's residual, the form whose
+    // columns lie least along them wins, not the one that fits (a warm-up of
+    // τ = 0.35 × the campaign lost to a straight line that way, a rigid
+    // racking to a multiple of the drive difference). The full fit with the
+    // baseline refitted chooses the form as the final fit will judge it.
+    // (The pitch search scores its leads from sufficient statistics of the
+    // gap instead.)
+    let full = matches!(
+        kind,
+        EffectKind::ThermalDrift | EffectKind::Racking | EffectKind::Sag | EffectKind::Abbe
+    );
+    let d = if full {
+        def.design(ctx, &mut Full { gls, quick })
+    } else {
+        let mut quick = quick;
+        def.design(ctx, &mut quick)
+    };
+    d.map(Design::compact)
+}
+
+/// The drop of the objective (σ²) when a design joins the baseline, every
+/// baseline column refitted with it: what [`score_one`] tests.
+struct Full<'a, 'g> {
+    gls: &'a Gls<'g>,
+    quick: Quick<'a>,
+}
+
+impl Scorer for Full<'_, '_> {
+    fn score(&mut self, d: &Design) -> f64 {
+        let k = d.labels.len();
+        if k == 0 || d.subset.is_some() || d.detrend {
+            return self.quick.score(d);
+        }
+        let scaled = scale(d, self.gls.sd);
+        let cand = self.gls.problem.candidate(&scaled, k);
+        self.gls.rss_base - self.gls.problem.solve(Some(&cand), None).objective
+    }
+    fn gap(&self) -> (&[f64], &[f64]) {
+        self.quick.gap()
+    }
+}
+
+/// The features of `design` scaled by each point's 1/σ.
+fn scale(design: &Design, sd: &[f64]) -> Rows {
+    let mut scaled = Rows::default();
+    for (i, &sd_i) in sd.iter().enumerate() {
+        for &(c, v) in design.rows.row(i) {
+            scaled.push(c as usize, v / sd_i);
+        }
+        scaled.end_row();
+    }
+    scaled
 }
 
 /// One effect's fit together with the baseline, if it lowers the gap
@@ -77,13 +134,7 @@ fn score_one(gls: &Gls<'_>, design: Design, ln_n: f64, excess: f64) -> Option<Sc
     if k == 0 {
         return None;
     }
-    let mut scaled = Rows::default();
-    for (i, &sd_i) in gls.sd.iter().enumerate() {
-        for &(c, v) in design.rows.row(i) {
-            scaled.push(c as usize, v / sd_i);
-        }
-        scaled.end_row();
-    }
+    let scaled = scale(&design, gls.sd);
     let cand = gls.problem.candidate(&scaled, k);
     let sol = gls.problem.solve(Some(&cand), None);
     let delta = gls.rss_base - sol.objective;

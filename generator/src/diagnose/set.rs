@@ -26,7 +26,7 @@
 //! and the held-out shrink it brought; with the joint held-out shrink and
 //! what is left.
 
-use super::{lsq, threshold, Gls, Quick, ALPHA};
+use super::{lsq, threshold, Gls, ALPHA};
 use crate::effects::{Context, Definition, Design, EffectKind, Param, Rows};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -539,16 +539,7 @@ pub(super) fn attribute(
         ho = ho_new;
         for (alt, _) in close {
             let res = residual(gls, fit.as_ref());
-            let mut score = Quick {
-                r: &res,
-                sd: gls.sd,
-                obs: gls.obs,
-            };
-            let Some(design) = alt
-                .definition()
-                .design(ctx, &mut score)
-                .map(Design::compact)
-            else {
+            let Some(design) = super::score::design_one(ctx, gls, &res, alt) else {
                 continue;
             };
             let k = design.labels.len();

@@ -166,6 +166,11 @@ pub enum Compensation {
         drive: Drive,
         /// r, µm per metre per hour.
         um_per_m_per_h: f64,
+        /// The last time since power-on the fit saw, s: the plan follows
+        /// the rate up to it and holds the value it reached there, so that it
+        /// never extrapolates a drift it did not see. `None`: the plan
+        /// refuses the entry (a drift that grows without end).
+        until_s: Option<f64>,
     },
     /// `A · sin(2π · q / lead + φ)` on the drive.
     Pitch {
@@ -332,8 +337,16 @@ impl Compensation {
                 ("tau_s", tau_s),
                 ("position_ref_mm", position_ref_mm),
             ],
-            Compensation::ThermalRate { um_per_m_per_h, .. } => {
-                vec![("um_per_m_per_h", um_per_m_per_h)]
+            Compensation::ThermalRate {
+                um_per_m_per_h,
+                until_s,
+                ..
+            } => {
+                let mut v = vec![("um_per_m_per_h", um_per_m_per_h)];
+                if let Some(u) = until_s {
+                    v.push(("until_s", u));
+                }
+                v
             }
             Compensation::Pitch {
                 amplitude_um,
@@ -400,7 +413,7 @@ fn number_range(key: &str) -> (f64, f64) {
         "reference_c" => (-50.0, 150.0),
         "position_ref_mm" | "y_c_mm" | "y0_mm" | "reference_y_mm" => (-1e6, 1e6),
         "um_per_m" | "um_per_m_per_h" => (-1e5, 1e5),
-        "tau_s" => (1.0, 1e7),
+        "tau_s" | "until_s" => (1.0, 1e7),
         "lead_mm" => (0.1, 1e4),
         "phase_rad" => (-1e3, 1e3),
         "urad_per_m" => (-1e5, 1e5),
@@ -437,7 +450,11 @@ fn keys_of(kind: &str, form: Option<&str>) -> Option<&'static [(&'static str, bo
             ("tau_s", true),
             ("position_ref_mm", false),
         ],
-        ("thermal_drift", Some("rate")) => &[("drive", true), ("um_per_m_per_h", true)],
+        ("thermal_drift", Some("rate")) => &[
+            ("drive", true),
+            ("um_per_m_per_h", true),
+            ("until_s", false),
+        ],
         ("pitch_periodic", None) => &[
             ("drive", true),
             ("amplitude_um", true),
@@ -906,6 +923,7 @@ impl Reader<'_> {
             ("thermal_drift", _) => Compensation::ThermalRate {
                 drive: drive()?,
                 um_per_m_per_h: num("um_per_m_per_h")?,
+                until_s: opt("until_s")?,
             },
             ("pitch_periodic", _) => Compensation::Pitch {
                 drive: drive()?,
@@ -1081,6 +1099,7 @@ mod tests {
             Compensation::ThermalRate {
                 drive: Drive::Z,
                 um_per_m_per_h: 1e-7,
+                until_s: Some(7200.0),
             },
             Compensation::Pitch {
                 drive: Drive::X1,

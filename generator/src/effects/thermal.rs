@@ -361,12 +361,15 @@ impl Definition for Def {
     }
     fn compensation(
         &self,
-        _ctx: &Context<'_>,
+        ctx: &Context<'_>,
         design: &Design,
         coef: &[f64],
     ) -> Vec<super::file::Compensation> {
         use super::file::{Compensation, Sensor};
         let law = Law::of(design);
+        // The rate is known only as far as the data went: the plan holds it
+        // there (a warm-up levels off, so holding errs less than going on).
+        let seen_s = ctx.obs.iter().map(|o| o.time_s).fold(0.0, f64::max);
         let coef_of = |label: &str| {
             design
                 .labels
@@ -406,6 +409,7 @@ impl Definition for Def {
                 Law::Linear => out.push(Compensation::ThermalRate {
                     drive,
                     um_per_m_per_h: v,
+                    until_s: (seen_s >= 1.0).then_some(seen_s),
                 }),
                 Law::Static => {}
             }

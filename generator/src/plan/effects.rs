@@ -208,10 +208,30 @@ pub(super) fn add_terms(
                 });
                 vec![(slave_name(drive), t)]
             }
-            Compensation::ThermalRate { .. } => {
+            Compensation::ThermalRate {
+                drive,
+                um_per_m_per_h,
+                until_s: Some(until_s),
+            } => {
+                let table = plan.time_tables.len();
+                plan.time_tables.push(rate_table(drive, until_s));
+                let mut t = term(
+                    drive.component(),
+                    Source::TimeTable { table },
+                    -um_per_m_per_h,
+                    e,
+                );
+                t.lever = Some(Lever {
+                    axis: Some(master_of(drive)),
+                    offset_mm: 0.0,
+                });
+                vec![(slave_name(drive), t)]
+            }
+            Compensation::ThermalRate { until_s: None, .. } => {
                 return Err(effect_err(
-                    "thermal_drift of the rate form grows without end: a plan cannot hold it \
-                     (give a temperature or a warm-up form)"
+                    "thermal_drift of the rate form without `until_s` grows without end: a plan \
+                     cannot hold it (give `until_s`, the last time the data saw, or a temperature \
+                     or a warm-up form)"
                         .into(),
                 )
                 .into())
@@ -354,6 +374,17 @@ fn warmup_table(drive: Drive, tau_s: f64) -> TimeTable {
         spacing_s,
         values,
         interp_bound: interp + tail,
+    }
+}
+
+/// The hours since power-on up to `until_s`, then held: two points, whose
+/// linear interpolation is the line itself (bound 0).
+fn rate_table(drive: Drive, until_s: f64) -> TimeTable {
+    TimeTable {
+        name: format!("RATE_{}", slave_name(drive)),
+        spacing_s: until_s,
+        values: vec![0.0, until_s / 3600.0],
+        interp_bound: 0.0,
     }
 }
 
