@@ -2,8 +2,8 @@
 //! selection and the bumpless plan swap.
 
 use crate::plan::{
-    direction, evaluate, linear, segment, Interp, Limits, PlanView, Seg, TemperatureDef, AXES,
-    EXT_SLOTS, INPUT_VALUES, MAX_SLAVES, MAX_TABLES, MAX_TEMPERATURES, SCRATCH_SLOTS,
+    direction, evaluate, linear, segment, Grid, Interp, Limits, PlanView, Seg, TemperatureDef,
+    AXES, EXT_SLOTS, INPUT_VALUES, MAX_SLAVES, MAX_TABLES, MAX_TEMPERATURES, SCRATCH_SLOTS,
 };
 use crate::Real;
 
@@ -101,9 +101,13 @@ pub trait Offsets<T: Real> {
 }
 
 // The index masks of the cycle need powers of two.
-const _: () = assert!(MAX_TABLES.is_power_of_two() && SCRATCH_SLOTS.is_power_of_two());
+const _: () = assert!(
+    MAX_TABLES.is_power_of_two() && SCRATCH_SLOTS.is_power_of_two() && MAX_SLAVES.is_power_of_two()
+);
 /// The input values of a cycle, padded to a power of two.
 const INPUT_SLOTS: usize = INPUT_VALUES.next_power_of_two();
+// The cycle writes the input values as one array literal of this layout.
+const _: () = assert!(INPUT_SLOTS == 16 && MAX_TEMPERATURES == 4 && AXES == 3);
 
 impl<T: Real> Offsets<T> for PlanView<'_, T> {
     fn slaves(&self) -> usize {
@@ -161,46 +165,35 @@ impl<T: Real> Offsets<T> for PlanView<'_, T> {
         }
         let [vx, vy, vz] = x.v_mm_min;
         let [qx, qy, qz] = x.q_mm;
+        let [t0, t1, t2, t3] = x.temp_c;
         let levers = [qx, qy, qz, T::ZERO];
-        // Padded to a power of two: a masked input index needs no bounds
-        // check (validation keeps it below INPUT_VALUES).
-        let mut xs = [T::ONE; INPUT_SLOTS];
         let h = self.def.limits.hysteresis_mm_min;
-        let dirs = [direction(vx, h), direction(vy, h), direction(vz, h)];
-        for (d, s) in xs.iter_mut().skip(1).zip(
-            [vx, vy, vz]
-                .iter()
-                .chain(x.temp_c.iter())
-                .chain(dirs.iter()),
-        ) {
-            *d = *s;
-        }
-        let mut lo = 0u8;
-        for (r, &hi) in raw
-            .iter_mut()
-            .zip(self.input_ends.iter())
-            .take(self.def.slaves.len())
-        {
-            let mut acc = *r;
-            let terms = self
-                .input_terms
-                .get(lo as usize..hi as usize)
-                .unwrap_or(&[]);
-            for t in terms {
-                let v = scratch
-                    .get(t.slot as usize & (SCRATCH_SLOTS - 1))
-                    .copied()
-                    .unwrap_or(T::ZERO);
-                let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
-                let xi = xs
-                    .get(t.input as usize & (INPUT_SLOTS - 1))
-                    .copied()
-                    .unwrap_or(T::ZERO)
-                    - t.r;
-                acc = acc + v * (t.a + t.b * lever) * xi;
+        let (dx, dy, dz) = (direction(vx, h), direction(vy, h), direction(vz, h));
+        // The layout of `InputTerm::input`, padded to a power of two: a
+        // masked input index needs no bounds check (validation keeps it
+        // below INPUT_VALUES).
+        let o = T::ONE;
+        let xs: [T; INPUT_SLOTS] = [o, vx, vy, vz, t0, t1, t2, t3, dx, dy, dz, o, o, o, o, o];
+        // Every slave's terms in one loop, in slave and term order: the same
+        // sums, in the same order, as one loop per slave.
+        let terms = self
+            .input_terms
+            .get(..self.n_terms.1 as usize)
+            .unwrap_or(&[]);
+        for t in terms {
+            let v = scratch
+                .get(t.slot as usize & (SCRATCH_SLOTS - 1))
+                .copied()
+                .unwrap_or(T::ZERO);
+            let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
+            let xi = xs
+                .get(t.input as usize & (INPUT_SLOTS - 1))
+                .copied()
+                .unwrap_or(T::ZERO)
+                - t.r;
+            if let Some(r) = raw.get_mut(t.slave as usize & (MAX_SLAVES - 1)) {
+                *r = *r + v * (t.a + t.b * lever) * xi;
             }
-            *r = acc;
-            lo = hi;
         }
         (raw, out)
     }
@@ -210,7 +203,7 @@ impl<T: Real> PlanView<'_, T> {
     /// Whether any term has an input or a format-2 source.
     #[inline(always)]
     fn has_input_terms(&self) -> bool {
-        self.input_ends.iter().any(|&e| e != 0)
+        self.n_terms.1 != 0
     }
 
     /// The folded constants and the position-table terms without an input
@@ -224,67 +217,86 @@ impl<T: Real> PlanView<'_, T> {
     ) -> ([T; MAX_SLAVES], bool) {
         let def = &self.def;
         // Segment of each master, once per cycle: all tables of an axis share its grid.
-        let mut out_of_range = false;
-        let mut seg = [Seg {
+        let none = Seg {
             i: 0,
             f: T::ZERO,
             h: T::ZERO,
             out: false,
-        }; AXES];
-        for (k, (s, g)) in seg.iter_mut().zip(def.grids.iter()).enumerate() {
-            if g.len >= 2 {
-                let q = q_mm.get(k).copied().unwrap_or(T::ZERO);
-                *s = segment(g, self.grid_positions(k), q);
-                out_of_range |= s.out;
-            }
-        }
+        };
+        let seg_of = |k: usize| match (def.grids.get(k), q_mm.get(k)) {
+            (Some(g), Some(&q)) if g.len >= 2 => segment(g, self.grid_positions(k), q),
+            _ => none,
+        };
+        // One more than the axes: a master index masked by 3 needs no
+        // bounds check (validation keeps it below 3).
+        let seg = [seg_of(0), seg_of(1), seg_of(2), none];
+        let out_of_range = seg.iter().any(|s| s.out);
         let tables = self.tables.get(..def.tables.len()).unwrap_or(&[]);
-        for (slot, t) in scratch.iter_mut().zip(tables) {
-            let m = t.master as usize;
-            let (Some(s), Some(&rev)) = (seg.get(m), reverse.get(m)) else {
-                continue;
-            };
-            let vals = if rev { t.reverse } else { t.forward };
-            *slot = match (t.interp, vals.get(s.i..s.i + 2)) {
-                // `evaluate`'s linear case with one range check (both
-                // points exist exactly when the range does).
-                (Interp::Linear, Some(&[v0, v1])) => linear(v0, v1, s.f),
-                _ => {
-                    let len = def.grids.get(m).map_or(0, |g| g.len as usize);
-                    evaluate(vals, len, t.interp, s)
+        let read = |vals: &[T], s: &Seg<T>, interp: Interp, m: usize| {
+            read_table(vals, s, interp, def.grids.get(m))
+        };
+        if self.direction_dependent {
+            for (slot, t) in scratch.iter_mut().zip(tables) {
+                let m = t.master as usize & 3;
+                let (Some(s), Some(&rev)) = (seg.get(m), reverse.get(m)) else {
+                    continue;
+                };
+                *slot = read(if rev { t.reverse } else { t.forward }, s, t.interp, m);
+            }
+        } else {
+            // No table has a reverse copy: the direction is not looked up.
+            for (slot, t) in scratch.iter_mut().zip(tables) {
+                let m = t.master as usize & 3;
+                if let Some(s) = seg.get(m) {
+                    *slot = read(t.forward, s, t.interp, m);
                 }
-            };
+            }
         }
         let mut raw = [T::ZERO; MAX_SLAVES];
         let [qx, qy, qz] = q_mm;
         let levers = [qx, qy, qz, T::ZERO];
-        let mut lo = 0u8;
-        for ((r, fold), &hi) in raw
+        for (r, fold) in raw
             .iter_mut()
             .zip(self.folded.iter())
-            .zip(self.slave_ends.iter())
             .take(def.slaves.len())
         {
             let [c0, cx, cy, cz] = *fold;
-            let mut acc = c0 + cx * qx + cy * qy + cz * qz;
-            let terms = self
-                .table_terms
-                .get(lo as usize..hi as usize)
-                .unwrap_or(&[]);
-            for t in terms {
-                // Validation keeps `table < MAX_TABLES` and `axis < 3`: the
-                // masks change no index and spare the bounds checks.
-                let v = scratch
-                    .get(t.table as usize & (MAX_TABLES - 1))
-                    .copied()
-                    .unwrap_or(T::ZERO);
-                let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
-                acc = acc + v * (t.a + t.b * lever);
+            *r = c0 + cx * qx + cy * qy + cz * qz;
+        }
+        // Every slave's terms in one loop, in slave and term order: the same
+        // sums, in the same order, as one loop per slave. Validation keeps
+        // `table < MAX_TABLES`, `axis < 3` and `slave < MAX_SLAVES`: the
+        // masks change no index and spare the bounds checks.
+        let terms = self
+            .table_terms
+            .get(..self.n_terms.0 as usize)
+            .unwrap_or(&[]);
+        for t in terms {
+            let v = scratch
+                .get(t.table as usize & (MAX_TABLES - 1))
+                .copied()
+                .unwrap_or(T::ZERO);
+            if let Some(r) = raw.get_mut(t.slave as usize & (MAX_SLAVES - 1)) {
+                *r = if t.plain {
+                    *r + v * t.a
+                } else {
+                    let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
+                    *r + v * (t.a + t.b * lever)
+                };
             }
-            *r = acc;
-            lo = hi;
         }
         (raw, out_of_range)
+    }
+}
+
+/// The value of a table with values `vals` on grid `g` at segment `s`.
+#[inline(always)]
+fn read_table<T: Real>(vals: &[T], s: &Seg<T>, interp: Interp, g: Option<&Grid<T>>) -> T {
+    match (interp, vals.get(s.i..).and_then(|v| v.get(..2))) {
+        // `evaluate`'s linear case with two comparisons (both points exist
+        // exactly when the range does; no sum that could overflow).
+        (Interp::Linear, Some(&[v0, v1])) => linear(v0, v1, s.f),
+        _ => evaluate(vals, g.map_or(0, |g| g.len as usize), interp, s),
     }
 }
 

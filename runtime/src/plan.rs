@@ -425,11 +425,15 @@ pub(crate) struct TableRt<'a, T> {
 }
 
 /// A table term resolved at load: `values[table] · (a + b·q[axis])`, with
-/// `axis` a valid index (a constant lever has `b = 0` and axis 0).
+/// `axis` a valid index (a constant lever has `b = 0` and axis 0), added to
+/// slave `slave`. `plain` (`b = 0`, `a ≠ 0`) is read as `values[table] · a`:
+/// the same number, since `a + 0·q = a` for a finite `q` and `a ≠ 0`.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TableTerm<T> {
     pub(crate) table: u8,
     pub(crate) axis: u8,
+    pub(crate) slave: u8,
+    pub(crate) plain: bool,
     pub(crate) a: T,
     pub(crate) b: T,
 }
@@ -470,6 +474,8 @@ pub const INPUT_VALUES: usize = 4 + MAX_TEMPERATURES + AXES;
 /// T_0 … T_3, d_x, d_y, d_z]` (mm/min, °C, directions −1/0/+1). Without an input `x[input] − r = 1 − 0`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct InputTerm<T> {
+    /// The slave the term adds to (an index below [`MAX_SLAVES`]).
+    pub slave: u8,
     /// Slot of the value (a position table, periodic, 2-D, time table, or
     /// [`SLOT_ONE`]).
     pub slot: u8,
@@ -499,9 +505,6 @@ pub struct PlanView<'a, T> {
     pub(crate) folded: [[T; 4]; MAX_SLAVES],
     pub(crate) tables: [TableRt<'a, T>; MAX_TABLES],
     pub(crate) table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
-    /// End of each slave's run of `table_terms` (it starts at the end of
-    /// the previous slave's run, or 0).
-    pub(crate) slave_ends: [u8; MAX_SLAVES],
     /// Whether any table has a reverse-direction copy (fixed by the plan, so
     /// decided once here and not every cycle).
     pub(crate) direction_dependent: bool,
@@ -515,6 +518,9 @@ pub struct PlanView<'a, T> {
     pub(crate) input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
     /// End of each slave's run of `input_terms`.
     pub(crate) input_ends: [u8; MAX_SLAVES],
+    /// Number of `table_terms` and of `input_terms` in use: the cycle runs
+    /// over all slaves' terms in one loop (each term names its slave).
+    pub(crate) n_terms: (u8, u8),
 }
 
 /// The terms of all slaves resolved at load.
@@ -547,13 +553,16 @@ impl<'a, T: Real> PlanView<'a, T> {
             folded: terms.folded,
             tables,
             table_terms: terms.table_terms,
-            slave_ends: terms.slave_ends,
             direction_dependent: def.tables.iter().any(|t| t.reverse_values().is_some()),
             periodic_vals,
             t2d_vals,
             time_vals,
             input_terms: terms.input_terms,
             input_ends: terms.input_ends,
+            n_terms: (
+                terms.slave_ends.iter().copied().max().unwrap_or(0),
+                terms.input_ends.iter().copied().max().unwrap_or(0),
+            ),
         })
     }
 
@@ -918,11 +927,14 @@ fn resolve_terms<T: Real>(
         table_terms: [TableTerm {
             table: 0,
             axis: 0,
+            slave: 0,
+            plain: false,
             a: T::ZERO,
             b: T::ZERO,
         }; MAX_TABLE_TERMS],
         slave_ends: [0u8; MAX_SLAVES],
         input_terms: [InputTerm {
+            slave: 0,
             slot: SLOT_ONE as u8,
             axis: 0,
             a: T::ZERO,
@@ -934,13 +946,15 @@ fn resolve_terms<T: Real>(
     };
     let mut n_table_terms = 0usize;
     let mut n_input_terms = 0usize;
-    for (((s, fold), end), input_end) in def
+    for (slave, (((s, fold), end), input_end)) in def
         .slaves
         .iter()
         .zip(r.folded.iter_mut())
         .zip(r.slave_ends.iter_mut())
         .zip(r.input_ends.iter_mut())
+        .enumerate()
     {
+        let slave = slave as u8;
         if s.master as usize >= AXES {
             return Err(PlanError::AxisIndex);
         }
@@ -962,6 +976,8 @@ fn resolve_terms<T: Real>(
                     *slot = TableTerm {
                         table: i as u8,
                         axis,
+                        slave,
+                        plain: term.b == T::ZERO && term.a != T::ZERO,
                         a: term.a,
                         b: term.b,
                     };
@@ -997,6 +1013,7 @@ fn resolve_terms<T: Real>(
                 .get_mut(n_input_terms)
                 .ok_or(PlanError::TooManyExt)?;
             *slot_ref = InputTerm {
+                slave,
                 slot: slot as u8,
                 axis,
                 a,

@@ -713,7 +713,13 @@ fn a_thermal_rate_follows_its_rate_and_holds_after_until_s() {
     let view = rp.view().unwrap();
     let x2 = plan.slaves.iter().position(|s| s.name == "X2").unwrap();
     let mut scratch = [0.0; gantrycomp_runtime::plan::SCRATCH_SLOTS];
-    for (q, t) in [(0.0, 5000.0), (1234.5, 0.0), (1234.5, 7200.0), (1800.0, 20_000.0), (1800.0, 90_000.0)] {
+    for (q, t) in [
+        (0.0, 5000.0),
+        (1234.5, 0.0),
+        (1234.5, 7200.0),
+        (1800.0, 20_000.0),
+        (1800.0, 90_000.0),
+    ] {
         let mut at = |t_on: f64| {
             let (xs, pi) = states([q, 400.0, 10.0], [0.0; 3], [20.0, 20.0], t_on, [false; 3]);
             let g = view.raw_offsets_at(&xs, [false; 3], &mut scratch).0[x2];
@@ -722,7 +728,15 @@ fn a_thermal_rate_follows_its_rate_and_holds_after_until_s() {
         let ((ref0, rt0), (ref1, rt1)) = (at(0.0), at(t));
         // The compensation subtracts the drift: −r·q/1000·min(t, until)/3600.
         let want = -r * q / 1000.0 * t.min(until_s) / 3600.0;
-        assert!((ref1 - ref0 - want).abs() <= 1e-9, "reference at {q} mm, {t} s: {} vs {want}", ref1 - ref0);
-        assert!((rt1 - rt0 - want).abs() <= 1e-9, "runtime at {q} mm, {t} s: {} vs {want}", rt1 - rt0);
+        assert!(
+            (ref1 - ref0 - want).abs() <= 1e-9,
+            "reference at {q} mm, {t} s: {} vs {want}",
+            ref1 - ref0
+        );
+        assert!(
+            (rt1 - rt0 - want).abs() <= 1e-9,
+            "runtime at {q} mm, {t} s: {} vs {want}",
+            rt1 - rt0
+        );
     }
 }

@@ -121,203 +121,202 @@ pub(super) fn add_terms(
 ) -> Result<()> {
     for (entry, e) in effects.iter().enumerate() {
         let effect_err = |message: String| PlanError::Effect { entry, message };
-        let terms: Vec<(&str, Term)> = match *e {
-            Compensation::Reversal { .. } | Compensation::Abbe { .. } => Vec::new(),
-            // The error −k·v/1000 + B0·sign(v) + offset, B0 = k·f_ref/1000,
-            // taken back: the lag while the drive moves, the direction part
-            // only outside the hysteresis band (a drive at rest has no
-            // following error), and what both directions share always.
-            Compensation::ServoLag {
-                drive,
-                um_per_m_min,
-                reference_feed_mm_min,
-                offset_um,
-            } => {
-                let axis = master_of(drive);
-                let mut lag = term(
-                    drive.component(),
-                    Source::Constant {
-                        value: um_per_m_min,
-                    },
-                    1.0,
-                    e,
-                );
-                lag.input = Some(Input::Velocity { axis });
-                let mut out = vec![(slave_name(drive), lag)];
-                let b0_um = um_per_m_min * reference_feed_mm_min / 1000.0;
-                if b0_um != 0.0 {
+        let terms: Vec<(&str, Term)> =
+            match *e {
+                Compensation::Reversal { .. } | Compensation::Abbe { .. } => Vec::new(),
+                // The error −k·v/1000 + B0·sign(v) + offset, B0 = k·f_ref/1000,
+                // taken back: the lag while the drive moves, the direction part
+                // only outside the hysteresis band (a drive at rest has no
+                // following error), and what both directions share always.
+                Compensation::ServoLag {
+                    drive,
+                    um_per_m_min,
+                    reference_feed_mm_min,
+                    offset_um,
+                } => {
+                    let axis = master_of(drive);
+                    let mut lag = term(
+                        drive.component(),
+                        Source::Constant {
+                            value: um_per_m_min,
+                        },
+                        1.0,
+                        e,
+                    );
+                    lag.input = Some(Input::Velocity { axis });
+                    let mut out = vec![(slave_name(drive), lag)];
+                    let b0_um = um_per_m_min * reference_feed_mm_min / 1000.0;
+                    if b0_um != 0.0 {
+                        let mut t = term(
+                            drive.component(),
+                            Source::Constant { value: b0_um },
+                            -1.0,
+                            e,
+                        );
+                        t.input = Some(Input::Direction { axis });
+                        out.push((slave_name(drive), t));
+                    }
+                    if offset_um != 0.0 {
+                        let t = term(
+                            drive.component(),
+                            Source::Constant { value: offset_um },
+                            -1.0,
+                            e,
+                        );
+                        out.push((slave_name(drive), t));
+                    }
+                    out
+                }
+                Compensation::ThermalTemperature {
+                    drive,
+                    um_per_m_per_k,
+                    reference_c,
+                    position_ref_mm,
+                    sensor,
+                } => {
+                    let index = temperature_input(plan, sensor, reference_c, temperature_range_c)
+                        .map_err(effect_err)?;
                     let mut t = term(
                         drive.component(),
-                        Source::Constant { value: b0_um },
+                        Source::Constant {
+                            value: um_per_m_per_k,
+                        },
                         -1.0,
                         e,
                     );
-                    t.input = Some(Input::Direction { axis });
-                    out.push((slave_name(drive), t));
+                    t.lever = Some(Lever {
+                        axis: Some(master_of(drive)),
+                        offset_mm: -position_ref_mm,
+                    });
+                    t.input = Some(Input::Temperature {
+                        sensor: index,
+                        reference_c,
+                    });
+                    vec![(slave_name(drive), t)]
                 }
-                if offset_um != 0.0 {
-                    let t = term(
+                Compensation::ThermalWarmup {
+                    drive,
+                    um_per_m,
+                    tau_s,
+                    position_ref_mm,
+                } => {
+                    let table = plan.time_tables.len();
+                    plan.time_tables.push(warmup_table(drive, tau_s));
+                    let mut t = term(drive.component(), Source::TimeTable { table }, -um_per_m, e);
+                    t.lever = Some(Lever {
+                        axis: Some(master_of(drive)),
+                        offset_mm: -position_ref_mm,
+                    });
+                    vec![(slave_name(drive), t)]
+                }
+                Compensation::ThermalRate {
+                    drive,
+                    um_per_m_per_h,
+                    until_s: Some(until_s),
+                } => {
+                    let table = plan.time_tables.len();
+                    plan.time_tables.push(rate_table(drive, until_s));
+                    let mut t = term(
                         drive.component(),
-                        Source::Constant { value: offset_um },
-                        -1.0,
+                        Source::TimeTable { table },
+                        -um_per_m_per_h,
                         e,
                     );
-                    out.push((slave_name(drive), t));
+                    t.lever = Some(Lever {
+                        axis: Some(master_of(drive)),
+                        offset_mm: 0.0,
+                    });
+                    vec![(slave_name(drive), t)]
                 }
-                out
-            }
-            Compensation::ThermalTemperature {
-                drive,
-                um_per_m_per_k,
-                reference_c,
-                position_ref_mm,
-                sensor,
-            } => {
-                let index = temperature_input(plan, sensor, reference_c, temperature_range_c)
-                    .map_err(effect_err)?;
-                let mut t = term(
-                    drive.component(),
-                    Source::Constant {
-                        value: um_per_m_per_k,
-                    },
-                    -1.0,
-                    e,
-                );
-                t.lever = Some(Lever {
-                    axis: Some(master_of(drive)),
-                    offset_mm: -position_ref_mm,
-                });
-                t.input = Some(Input::Temperature {
-                    sensor: index,
-                    reference_c,
-                });
-                vec![(slave_name(drive), t)]
-            }
-            Compensation::ThermalWarmup {
-                drive,
-                um_per_m,
-                tau_s,
-                position_ref_mm,
-            } => {
-                let table = plan.time_tables.len();
-                plan.time_tables.push(warmup_table(drive, tau_s));
-                let mut t = term(drive.component(), Source::TimeTable { table }, -um_per_m, e);
-                t.lever = Some(Lever {
-                    axis: Some(master_of(drive)),
-                    offset_mm: -position_ref_mm,
-                });
-                vec![(slave_name(drive), t)]
-            }
-            Compensation::ThermalRate {
-                drive,
-                um_per_m_per_h,
-                until_s: Some(until_s),
-            } => {
-                let table = plan.time_tables.len();
-                plan.time_tables.push(rate_table(drive, until_s));
-                let mut t = term(
-                    drive.component(),
-                    Source::TimeTable { table },
-                    -um_per_m_per_h,
-                    e,
-                );
-                t.lever = Some(Lever {
-                    axis: Some(master_of(drive)),
-                    offset_mm: 0.0,
-                });
-                vec![(slave_name(drive), t)]
-            }
-            Compensation::ThermalRate { until_s: None, .. } => {
-                return Err(effect_err(
+                Compensation::ThermalRate { until_s: None, .. } => return Err(effect_err(
                     "thermal_drift of the rate form without `until_s` grows without end: a plan \
                      cannot hold it (give `until_s`, the last time the data saw, or a temperature \
                      or a warm-up form)"
                         .into(),
                 )
-                .into())
-            }
-            Compensation::Pitch {
-                drive,
-                amplitude_um,
-                lead_mm,
-                phase_rad,
-                points_per_lead,
-            } => {
-                let table = plan.periodic_tables.len();
-                plan.periodic_tables.push(pitch_table(
+                .into()),
+                Compensation::Pitch {
                     drive,
                     amplitude_um,
                     lead_mm,
                     phase_rad,
                     points_per_lead,
-                ));
-                let t = term(drive.component(), Source::Periodic { table }, 1.0, e);
-                vec![(slave_name(drive), t)]
-            }
-            Compensation::RackingLinear { urad_per_m, y_c_mm } => {
-                // TX = −γ·x·(y − y_c')·10⁻⁶ = −γ·x·η·L·10⁻⁶ − γ·x·(y_c − y_c')·10⁻⁶:
-                // ∓A on X1 / X2 with A = γ·L/2·x·10⁻⁶ turns the beam back,
-                // and the part that does not depend on y moves both drives.
-                let g = &machine.gantry;
-                let shift_mm = g.drive_centre_y_mm - y_c_mm.unwrap_or(g.drive_centre_y_mm);
-                let mk = |value: f64, gain: f64| {
-                    let mut t = term(Component::TX, Source::Constant { value }, gain, e);
-                    t.lever = Some(Lever {
-                        axis: Some(Axis::X),
-                        offset_mm: 0.0,
-                    });
-                    t
-                };
-                let a = urad_per_m * g.drive_spacing_mm / 2.0 * 1e-3;
-                let mut v = vec![("X1", mk(a, -1.0)), ("X2", mk(a, 1.0))];
-                if shift_mm != 0.0 {
-                    let b = urad_per_m * shift_mm * 1e-3;
-                    v.push(("X1", mk(b, 1.0)));
-                    v.push(("X2", mk(b, 1.0)));
+                } => {
+                    let table = plan.periodic_tables.len();
+                    plan.periodic_tables.push(pitch_table(
+                        drive,
+                        amplitude_um,
+                        lead_mm,
+                        phase_rad,
+                        points_per_lead,
+                    ));
+                    let t = term(drive.component(), Source::Periodic { table }, 1.0, e);
+                    vec![(slave_name(drive), t)]
                 }
-                v
-            }
-            Compensation::RackingDriveDifference { factor } => {
-                let index = |c: Component| {
-                    direct.get(&c).copied().ok_or_else(|| {
-                        effect_err(format!(
+                Compensation::RackingLinear { urad_per_m, y_c_mm } => {
+                    // TX = −γ·x·(y − y_c')·10⁻⁶ = −γ·x·η·L·10⁻⁶ − γ·x·(y_c − y_c')·10⁻⁶:
+                    // ∓A on X1 / X2 with A = γ·L/2·x·10⁻⁶ turns the beam back,
+                    // and the part that does not depend on y moves both drives.
+                    let g = &machine.gantry;
+                    let shift_mm = g.drive_centre_y_mm - y_c_mm.unwrap_or(g.drive_centre_y_mm);
+                    let mk = |value: f64, gain: f64| {
+                        let mut t = term(Component::TX, Source::Constant { value }, gain, e);
+                        t.lever = Some(Lever {
+                            axis: Some(Axis::X),
+                            offset_mm: 0.0,
+                        });
+                        t
+                    };
+                    let a = urad_per_m * g.drive_spacing_mm / 2.0 * 1e-3;
+                    let mut v = vec![("X1", mk(a, -1.0)), ("X2", mk(a, 1.0))];
+                    if shift_mm != 0.0 {
+                        let b = urad_per_m * shift_mm * 1e-3;
+                        v.push(("X1", mk(b, 1.0)));
+                        v.push(("X2", mk(b, 1.0)));
+                    }
+                    v
+                }
+                Compensation::RackingDriveDifference { factor } => {
+                    let index = |c: Component| {
+                        direct.get(&c).copied().ok_or_else(|| {
+                            effect_err(format!(
                             "racking as a multiple of the drive difference needs the calibrated \
                              {c} (no data of it)"
                         ))
-                    })
-                };
-                let (e1, e2) = (index(Component::EXX1)?, index(Component::EXX2)?);
-                let h = 0.5 * factor;
-                let mk = |table: usize, c: Component, gain: f64| {
-                    term(c, Source::Table { table }, gain, e)
-                };
-                vec![
-                    ("X1", mk(e2, Component::EXX2, h)),
-                    ("X1", mk(e1, Component::EXX1, -h)),
-                    ("X2", mk(e2, Component::EXX2, -h)),
-                    ("X2", mk(e1, Component::EXX1, h)),
-                ]
-            }
-            Compensation::Sag {
-                sag_um,
-                y0_mm,
-                span_mm,
-                shape,
-                reference_y_mm,
-                sag_at_x_end_um,
-            } => {
-                let table = plan.tables_2d.len();
-                plan.tables_2d.push(sag_table(
-                    machine,
-                    [sag_um, sag_at_x_end_um.unwrap_or(sag_um)],
+                        })
+                    };
+                    let (e1, e2) = (index(Component::EXX1)?, index(Component::EXX2)?);
+                    let h = 0.5 * factor;
+                    let mk = |table: usize, c: Component, gain: f64| {
+                        term(c, Source::Table { table }, gain, e)
+                    };
+                    vec![
+                        ("X1", mk(e2, Component::EXX2, h)),
+                        ("X1", mk(e1, Component::EXX1, -h)),
+                        ("X2", mk(e2, Component::EXX2, -h)),
+                        ("X2", mk(e1, Component::EXX1, h)),
+                    ]
+                }
+                Compensation::Sag {
+                    sag_um,
                     y0_mm,
                     span_mm,
                     shape,
                     reference_y_mm,
-                ));
-                vec![("Z", term(Component::TZ, Source::Table2d { table }, 1.0, e))]
-            }
-        };
+                    sag_at_x_end_um,
+                } => {
+                    let table = plan.tables_2d.len();
+                    plan.tables_2d.push(sag_table(
+                        machine,
+                        [sag_um, sag_at_x_end_um.unwrap_or(sag_um)],
+                        y0_mm,
+                        span_mm,
+                        shape,
+                        reference_y_mm,
+                    ));
+                    vec![("Z", term(Component::TZ, Source::Table2d { table }, 1.0, e))]
+                }
+            };
         for (name, t) in terms {
             let Some(s) = plan.slaves.iter_mut().find(|s| s.name == name) else {
                 return Err(effect_err(format!(

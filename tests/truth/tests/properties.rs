@@ -639,7 +639,10 @@ fn effect_scale_multiplies_the_effect_at_the_held_out_states() {
         let added = |k: f64| {
             let on = campaign(kind, 1, 4, opts(k, true)).uncompensated_um();
             let off = campaign(kind, 1, 4, opts(k, false)).uncompensated_um();
-            assert_eq!(off, campaign(kind, 1, 4, opts(1.0, false)).uncompensated_um());
+            assert_eq!(
+                off,
+                campaign(kind, 1, 4, opts(1.0, false)).uncompensated_um()
+            );
             on.iter()
                 .zip(&off)
                 .flat_map(|(a, b)| (0..3).map(move |i| a[i] - b[i]))
@@ -647,9 +650,15 @@ fn effect_scale_multiplies_the_effect_at_the_held_out_states() {
         };
         let (one, three) = (added(1.0), added(3.0));
         let largest = one.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        assert!(largest > 0.1, "{kind}: the effect shows at the held-out states ({largest} µm)");
+        assert!(
+            largest > 0.1,
+            "{kind}: the effect shows at the held-out states ({largest} µm)"
+        );
         for (a, b) in one.iter().zip(&three) {
-            assert!((b - 3.0 * a).abs() <= 1e-9 * (1.0 + b.abs()), "{kind}: {b} against 3 × {a}");
+            assert!(
+                (b - 3.0 * a).abs() <= 1e-9 * (1.0 + b.abs()),
+                "{kind}: {b} against 3 × {a}"
+            );
         }
     }
 }

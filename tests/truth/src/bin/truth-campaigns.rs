@@ -181,9 +181,7 @@ fn rebuild(dir: &std::path::Path) -> Result<gantrycomp_truth::Campaign, Fail> {
     // Optional keys: absent in a case of the default options.
     let opts = Options {
         effect_scale: match json_field(&expect, "effect_scale") {
-            Some(v) => v
-                .parse()
-                .map_err(|_| bad("effect_scale", "not a number"))?,
+            Some(v) => v.parse().map_err(|_| bad("effect_scale", "not a number"))?,
             None => 1.0,
         },
         effect: json_field(&expect, "effect_applied") != Some("false"),
