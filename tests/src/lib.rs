@@ -299,6 +299,7 @@ pub fn effects_plan() -> &'static CompensationPlan {
                 shape: SagShape::PointLoad,
                 reference_y_mm: None,
                 sag_at_x_end_um: Some(4.0),
+                supports_um: [0.0, 0.0],
             },
         ];
         let b = builtin();
@@ -349,6 +350,7 @@ pub fn cost_plan() -> &'static CompensationPlan {
                 shape: SagShape::PointLoad,
                 reference_y_mm: None,
                 sag_at_x_end_um: Some(4.0),
+                supports_um: [0.0, 0.0],
             },
         ];
         let b = builtin();

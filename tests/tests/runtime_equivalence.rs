@@ -628,6 +628,7 @@ fn random_effects_plan(
             shape: SagShape::Parabola,
             reference_y_mm: Some(500.0),
             sag_at_x_end_um: None,
+            supports_um: [0.0, 0.0],
         },
     ];
     let b = gantrycomp_tests::builtin();

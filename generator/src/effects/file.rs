@@ -215,6 +215,11 @@ pub enum Compensation {
         reference_y_mm: Option<f64>,
         /// The deflection at the end of the X stroke, µm (`None`: `sag_um`).
         sag_at_x_end_um: Option<f64>,
+        /// How far the beam's supports at the X1 and X2 drives sink under
+        /// their shares of the saddle's weight, µm at full share: TZ
+        /// changes by `−S1·((1 − u)² − (1 − u_ref)²) − S2·(u² − u_ref²)`
+        /// besides the shape (`[0, 0]`: rigid supports).
+        supports_um: [f64; 2],
     },
     /// The calibrated angular curves times a lever the model lacks.
     Abbe {
@@ -372,6 +377,7 @@ impl Compensation {
                 span_mm,
                 reference_y_mm,
                 sag_at_x_end_um,
+                supports_um,
                 ..
             } => {
                 let mut v = vec![("sag_um", sag_um), ("y0_mm", y0_mm), ("span_mm", span_mm)];
@@ -380,6 +386,10 @@ impl Compensation {
                 }
                 if let Some(s) = sag_at_x_end_um {
                     v.push(("sag_at_x_end_um", s));
+                }
+                if supports_um != [0.0, 0.0] {
+                    v.push(("support_x1_um", supports_um[0]));
+                    v.push(("support_x2_um", supports_um[1]));
                 }
                 v
             }
@@ -406,7 +416,8 @@ fn drive_of_key(s: &str) -> Option<Drive> {
 /// enough that a typo (a value in nm, a lead of 0) is caught.
 fn number_range(key: &str) -> (f64, f64) {
     match key {
-        "b_um" | "offset_um" | "sag_um" | "sag_at_x_end_um" | "amplitude_um" => (-1e4, 1e4),
+        "b_um" | "offset_um" | "sag_um" | "sag_at_x_end_um" | "support_x1_um" | "support_x2_um"
+        | "amplitude_um" => (-1e4, 1e4),
         "um_per_m_min" => (-1e3, 1e3),
         "reference_feed_mm_min" => (-1e6, 1e6),
         "um_per_m_per_k" => (-1e3, 1e3),
@@ -471,6 +482,8 @@ fn keys_of(kind: &str, form: Option<&str>) -> Option<&'static [(&'static str, bo
             ("shape", true),
             ("reference_y_mm", false),
             ("sag_at_x_end_um", false),
+            ("support_x1_um", false),
+            ("support_x2_um", false),
         ],
         ("abbe", None) => &[("lever_mm", true)],
         _ => return None,
@@ -978,6 +991,10 @@ impl Reader<'_> {
                     shape,
                     reference_y_mm: opt("reference_y_mm")?,
                     sag_at_x_end_um: opt("sag_at_x_end_um")?,
+                    supports_um: [
+                        opt("support_x1_um")?.unwrap_or(0.0),
+                        opt("support_x2_um")?.unwrap_or(0.0),
+                    ],
                 }
             }
             _ => {
@@ -1120,6 +1137,7 @@ mod tests {
                 shape: SagShape::PointLoad,
                 reference_y_mm: Some(500.0),
                 sag_at_x_end_um: Some(14.0),
+                supports_um: [1.5, -0.75],
             },
             Compensation::Abbe {
                 lever_mm: [0.0, 359.0, -200.0],

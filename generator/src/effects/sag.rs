@@ -267,6 +267,16 @@ impl Definition for Def {
             .sources
             .get(&Component::EZX)
             .map_or(ctx.machine.gantry.drive_centre_y_mm, |s| s.pos_mm[1]);
+        // The skewed form's supports (its columns are −((1 − u)² − (1 − r)²)
+        // and −(u² − r²), the file's form).
+        let support = |label: &str| {
+            design
+                .labels
+                .iter()
+                .position(|l| l == label)
+                .and_then(|j| coef.get(j).copied())
+                .unwrap_or(0.0)
+        };
         vec![super::file::Compensation::Sag {
             sag_um,
             y0_mm,
@@ -274,6 +284,7 @@ impl Definition for Def {
             shape,
             reference_y_mm: Some(reference_y_mm),
             sag_at_x_end_um: None,
+            supports_um: [support(SUPPORT_X1), support(SUPPORT_X2)],
         }]
     }
     fn factor_label(&self, _design: &Design) -> String {

@@ -304,6 +304,7 @@ pub(super) fn add_terms(
                     shape,
                     reference_y_mm,
                     sag_at_x_end_um,
+                    supports_um,
                 } => {
                     let table = plan.tables_2d.len();
                     plan.tables_2d.push(sag_table(
@@ -313,6 +314,7 @@ pub(super) fn add_terms(
                         span_mm,
                         shape,
                         reference_y_mm,
+                        supports_um,
                     ));
                     vec![("Z", term(Component::TZ, Source::Table2d { table }, 1.0, e))]
                 }
@@ -430,6 +432,7 @@ fn sag_table(
     span_mm: f64,
     shape: SagShape,
     reference_y_mm: Option<f64>,
+    supports_um: [f64; 2],
 ) -> Table2d {
     let sx = machine.axes.x.stroke_mm;
     let cy = &machine.axes.y;
@@ -437,11 +440,21 @@ fn sag_table(
     let hy = cy.stroke_mm / (ny - 1) as f64;
     let g = |y: f64| shape.at((y - y0_mm) / span_mm);
     let g_ref = reference_y_mm.map_or(0.0, g);
+    // The supports' sinking, the same at every x: S1·(1 − u)² + S2·u²
+    // (u clamped to the span, as the diagnosis's columns have it).
+    let [s1, s2] = supports_um;
+    let sink = |y: f64| {
+        let u = ((y - y0_mm) / span_mm).clamp(0.0, 1.0);
+        s1 * (1.0 - u) * (1.0 - u) + s2 * u * u
+    };
+    let sink_ref = reference_y_mm.map_or(0.0, sink);
     let mut values = Vec::with_capacity(2 * ny);
     for j in 0..ny {
-        let d = g(hy * j as f64) - g_ref;
-        values.push(sizes[0] * d);
-        values.push(sizes[1] * d);
+        let y = hy * j as f64;
+        let d = g(y) - g_ref;
+        let e = sink(y) - sink_ref;
+        values.push(sizes[0] * d + e);
+        values.push(sizes[1] * d + e);
     }
     // max|g''| over the span, per mm²: the second derivative of the shape
     // in u over span².
@@ -460,7 +473,11 @@ fn sag_table(
         spacing_mm: [sx, hy],
         len: [2, ny],
         values,
-        interp_bound: s_max * (hy * hy / 8.0 * g2 + ends_inside * hy / 4.0 * jump),
+        // The supports' part: |d²/dy²| ≤ 2(|S1| + |S2|)/span², and a slope
+        // jump of at most 2·max(|S1|, |S2|)/span where the span ends inside.
+        interp_bound: s_max * (hy * hy / 8.0 * g2 + ends_inside * hy / 4.0 * jump)
+            + hy * hy / 8.0 * 2.0 * (s1.abs() + s2.abs()) / (span_mm * span_mm)
+            + ends_inside * hy / 4.0 * 2.0 * s1.abs().max(s2.abs()) / span_mm,
     }
 }
 
@@ -532,18 +549,24 @@ mod tests {
     #[test]
     fn sag_table_is_within_its_bound() {
         let m = Machine::builtin();
-        for (shape, y0, span, yref) in [
-            (SagShape::PointLoad, -100.0, 1200.0, Some(500.0)),
-            (SagShape::Parabola, 100.0, 700.0, None),
+        for (shape, y0, span, yref, [s1, s2]) in [
+            (SagShape::PointLoad, -100.0, 1200.0, Some(500.0), [0.0, 0.0]),
+            (SagShape::Parabola, 100.0, 700.0, None, [0.0, 0.0]),
+            (SagShape::PointLoad, 150.0, 700.0, Some(420.0), [4.0, -2.5]),
         ] {
-            let t = sag_table(&m, [12.0, 15.0], y0, span, shape, yref);
+            let t = sag_table(&m, [12.0, 15.0], y0, span, shape, yref, [s1, s2]);
             let g = |y: f64| shape.at((y - y0) / span);
+            // The supports' sinking, written from the file's form.
+            let sink = |y: f64| {
+                let u = ((y - y0) / span).clamp(0.0, 1.0);
+                s1 * (1.0 - u).powi(2) + s2 * u.powi(2)
+            };
             let mut worst: f64 = 0.0;
             for i in 0..=40 {
                 for j in 0..=2000 {
                     let (x, y) = (50.0 * i as f64, 0.5 * j as f64);
                     let s = 12.0 + 3.0 * x / 2000.0;
-                    let exact = s * (g(y) - yref.map_or(0.0, g));
+                    let exact = s * (g(y) - yref.map_or(0.0, g)) + sink(y) - yref.map_or(0.0, sink);
                     worst = worst.max((t.interpolate(x, y) - exact).abs());
                 }
             }
