@@ -106,9 +106,7 @@ impl Scorer for Full<'_, '_> {
         if k == 0 || d.subset.is_some() || d.detrend {
             return self.quick.score(d);
         }
-        let scaled = scale(d, self.gls.sd);
-        let cand = self.gls.problem.candidate(&scaled, k);
-        self.gls.rss_base - self.gls.problem.solve(Some(&cand), None).objective
+        self.gls.rss_base - joined(self.gls, d).2.objective
     }
     fn gap(&self) -> (&[f64], &[f64]) {
         self.quick.gap()
@@ -116,7 +114,7 @@ impl Scorer for Full<'_, '_> {
 }
 
 /// The features of `design` scaled by each point's 1/σ.
-fn scale(design: &Design, sd: &[f64]) -> Rows {
+pub(super) fn scale(design: &Design, sd: &[f64]) -> Rows {
     let mut scaled = Rows::default();
     for (i, &sd_i) in sd.iter().enumerate() {
         for &(c, v) in design.rows.row(i) {
@@ -127,16 +125,22 @@ fn scale(design: &Design, sd: &[f64]) -> Rows {
     scaled
 }
 
+/// `design` fitted with the baseline: its scaled features, its candidate
+/// block and the joint solution.
+fn joined(gls: &Gls<'_>, design: &Design) -> (Rows, lsq::Candidate, lsq::Solution) {
+    let scaled = scale(design, gls.sd);
+    let cand = gls.problem.candidate(&scaled, design.labels.len());
+    let sol = gls.problem.solve(Some(&cand), None);
+    (scaled, cand, sol)
+}
+
 /// One effect's fit together with the baseline, if it lowers the gap
 /// significantly.
 fn score_one(gls: &Gls<'_>, design: Design, ln_n: f64, excess: f64) -> Option<Scored> {
-    let k = design.labels.len();
-    if k == 0 {
+    if design.labels.is_empty() {
         return None;
     }
-    let scaled = scale(&design, gls.sd);
-    let cand = gls.problem.candidate(&scaled, k);
-    let sol = gls.problem.solve(Some(&cand), None);
+    let (scaled, cand, sol) = joined(gls, &design);
     let delta = gls.rss_base - sol.objective;
     let kk = sol.rank + design.nonlinear;
     if sol.rank == 0 {

@@ -151,17 +151,7 @@ pub(super) struct Joint {
     pub(super) not_a_shape: bool,
 }
 
-/// The features of `design` scaled by 1/σ.
-fn scale(design: &Design, sd: &[f64]) -> Rows {
-    let mut scaled = Rows::default();
-    for (i, &s) in sd.iter().enumerate() {
-        for &(c, v) in design.rows.row(i) {
-            scaled.push(c as usize, v / s);
-        }
-        scaled.end_row();
-    }
-    scaled
-}
+use super::score::scale;
 
 fn joint(gls: &Gls<'_>, members: &[&Member]) -> Joint {
     let mut rows = Rows::default();
