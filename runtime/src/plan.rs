@@ -527,9 +527,10 @@ pub struct PlanView<'a, T> {
 struct ResolvedTerms<T> {
     folded: [[T; 4]; MAX_SLAVES],
     table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
-    slave_ends: [u8; MAX_SLAVES],
     input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
     input_ends: [u8; MAX_SLAVES],
+    /// Table terms and input terms in use.
+    n_terms: (u8, u8),
 }
 
 impl<'a, T: Real> PlanView<'a, T> {
@@ -559,10 +560,7 @@ impl<'a, T: Real> PlanView<'a, T> {
             time_vals,
             input_terms: terms.input_terms,
             input_ends: terms.input_ends,
-            n_terms: (
-                terms.slave_ends.iter().copied().max().unwrap_or(0),
-                terms.input_ends.iter().copied().max().unwrap_or(0),
-            ),
+            n_terms: terms.n_terms,
         })
     }
 
@@ -932,7 +930,6 @@ fn resolve_terms<T: Real>(
             a: T::ZERO,
             b: T::ZERO,
         }; MAX_TABLE_TERMS],
-        slave_ends: [0u8; MAX_SLAVES],
         input_terms: [InputTerm {
             slave: 0,
             slot: SLOT_ONE as u8,
@@ -943,14 +940,14 @@ fn resolve_terms<T: Real>(
             r: T::ZERO,
         }; MAX_INPUT_TERMS],
         input_ends: [0u8; MAX_SLAVES],
+        n_terms: (0, 0),
     };
     let mut n_table_terms = 0usize;
     let mut n_input_terms = 0usize;
-    for (slave, (((s, fold), end), input_end)) in def
+    for (slave, ((s, fold), input_end)) in def
         .slaves
         .iter()
         .zip(r.folded.iter_mut())
-        .zip(r.slave_ends.iter_mut())
         .zip(r.input_ends.iter_mut())
         .enumerate()
     {
@@ -1023,9 +1020,9 @@ fn resolve_terms<T: Real>(
             };
             n_input_terms += 1;
         }
-        *end = n_table_terms as u8;
         *input_end = n_input_terms as u8;
     }
+    r.n_terms = (n_table_terms as u8, n_input_terms as u8);
     Ok(r)
 }
 

@@ -136,6 +136,59 @@ pub fn st_files(
         .collect()
 }
 
+/// A machine with its model and plan, for the controller-export tests.
+pub struct ExportCase {
+    /// What the case is, for failure messages.
+    pub name: String,
+    /// The machine (the test sets its exports).
+    pub machine: Machine,
+    /// Its fitted model.
+    pub model: ErrorModel,
+    /// Its plan.
+    pub plan: CompensationPlan,
+}
+
+/// The export tests' machines: the built-in one calibrated one way and
+/// both ways (reverse tables on every own axis), every golden machine, and
+/// the random plans of `random_seeds`.
+pub fn export_cases(random_seeds: &[u64]) -> Vec<ExportCase> {
+    let case =
+        |name: String, machine: &Machine, model: &ErrorModel, plan: &CompensationPlan| ExportCase {
+            name,
+            machine: machine.clone(),
+            model: model.clone(),
+            plan: plan.clone(),
+        };
+    let b = builtin();
+    let bi = pipeline::load_and_plan(
+        None,
+        Some(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../out/paper-machine/sim/calibration-bidirectional.csv"),
+        ),
+    )
+    .expect("the bidirectional calibration plans");
+    assert!(bi.plan.direction_dependent());
+    let mut out = vec![
+        case("built-in".into(), &b.machine, &b.model, &b.plan),
+        case(
+            "built-in bidirectional".into(),
+            &bi.machine,
+            &bi.model,
+            &bi.plan,
+        ),
+    ];
+    for c in golden::cases() {
+        let p = golden::planned(&c);
+        out.push(case(c.display().to_string(), &p.machine, &p.model, &p.plan));
+    }
+    for &seed in random_seeds {
+        let (m, model, plan) = random_plan(seed);
+        out.push(case(format!("random {seed}"), &m, &model, &plan));
+    }
+    out
+}
+
 /// Random plans: fitted curves of random shape, random spacings, grids,
 /// interpolations, limits and drive spacing.
 pub fn random_plan(seed: u64) -> (Machine, ErrorModel, CompensationPlan) {

@@ -10,61 +10,22 @@
 //! Which terms a controller takes is decided here from the plan's terms
 //! alone (which axis positions a term depends on), not by the exporter.
 
-use gantrycomp::app::pipeline;
 use gantrycomp::backend::export::{self, Report};
 use gantrycomp::backend::templates::Templates;
 use gantrycomp::backend::{self, RenderContext};
-use gantrycomp::core::machine::Machine;
 use gantrycomp::lower::RuntimePlan;
-use gantrycomp::model::ErrorModel;
 use gantrycomp::plan::{CompensationPlan, Source, Term};
 use gantrycomp_runtime::{Engine, PlanView};
 use gantrycomp_tests::controllers::{self as ctl, linuxcnc, sinumerik, tf5200, twincat_nc};
-use gantrycomp_tests::{builtin, golden, random_plan};
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::sync::OnceLock;
 
-struct Case {
-    name: String,
-    machine: Machine,
-    model: ErrorModel,
-    plan: CompensationPlan,
-}
+use gantrycomp_tests::{export_cases, ExportCase as Case};
 
 fn cases() -> Vec<Case> {
-    let mut out = Vec::new();
-    let mut add = |name: &str, machine: &Machine, model: &ErrorModel, plan: &CompensationPlan| {
-        let mut machine = machine.clone();
-        machine.export.controllers = vec!["all".into()];
-        out.push(Case {
-            name: name.into(),
-            machine,
-            model: model.clone(),
-            plan: plan.clone(),
-        });
-    };
-    let b = builtin();
-    add("built-in", &b.machine, &b.model, &b.plan);
-    // The built-in machine calibrated in both directions: every own axis
-    // has reverse tables.
-    let bi = pipeline::load_and_plan(
-        None,
-        Some(
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../out/paper-machine/sim/calibration-bidirectional.csv"),
-        ),
-    )
-    .unwrap();
-    assert!(bi.plan.direction_dependent());
-    add("built-in bidirectional", &bi.machine, &bi.model, &bi.plan);
-    for c in golden::cases() {
-        let p = golden::planned(&c);
-        add(&c.display().to_string(), &p.machine, &p.model, &p.plan);
-    }
-    for seed in [3, 7, 11, 19] {
-        let (m, model, plan) = random_plan(seed);
-        add(&format!("random {seed}"), &m, &model, &plan);
+    let mut out = export_cases(&[3, 7, 11, 19]);
+    for c in &mut out {
+        c.machine.export.controllers = vec!["all".into()];
     }
     out
 }

@@ -11,58 +11,23 @@
 //! flipping it writes) the model gives the opposite everywhere. The README
 //! of every export has the "Sign check" section and states the numbers.
 
-use gantrycomp::app::pipeline;
 use gantrycomp::backend::export::sign_test::{self, Design, Kind, SignTest};
 use gantrycomp::backend::export::{self, CONTROLLERS};
 use gantrycomp::backend::templates::Templates;
 use gantrycomp::backend::{self, RenderContext};
 use gantrycomp::core::components::Axis;
 use gantrycomp::core::machine::Machine;
-use gantrycomp::model::ErrorModel;
-use gantrycomp::plan::CompensationPlan;
+use gantrycomp_tests::builtin;
 use gantrycomp_tests::controllers::{heidenhain, linuxcnc, sinumerik, tf5200, twincat_nc};
-use gantrycomp_tests::{builtin, golden, random_plan};
 use std::collections::BTreeMap;
-use std::path::Path;
 
-struct Case {
-    name: String,
-    machine: Machine,
-    model: ErrorModel,
-    plan: CompensationPlan,
-}
+use gantrycomp_tests::{export_cases, ExportCase as Case};
 
 fn cases() -> Vec<Case> {
-    let mut out = Vec::new();
-    let mut add = |name: &str, machine: &Machine, model: &ErrorModel, plan: &CompensationPlan| {
-        let mut machine = machine.clone();
-        machine.export.controllers = vec!["all".into()];
-        machine.export.sign_test = true;
-        out.push(Case {
-            name: name.into(),
-            machine,
-            model: model.clone(),
-            plan: plan.clone(),
-        });
-    };
-    let b = builtin();
-    add("built-in", &b.machine, &b.model, &b.plan);
-    let bi = pipeline::load_and_plan(
-        None,
-        Some(
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../out/paper-machine/sim/calibration-bidirectional.csv"),
-        ),
-    )
-    .unwrap();
-    add("built-in bidirectional", &bi.machine, &bi.model, &bi.plan);
-    for c in golden::cases() {
-        let p = golden::planned(&c);
-        add(&c.display().to_string(), &p.machine, &p.model, &p.plan);
-    }
-    for seed in [3, 7] {
-        let (m, model, plan) = random_plan(seed);
-        add(&format!("random {seed}"), &m, &model, &plan);
+    let mut out = export_cases(&[3, 7]);
+    for c in &mut out {
+        c.machine.export.controllers = vec!["all".into()];
+        c.machine.export.sign_test = true;
     }
     out
 }

@@ -11,27 +11,18 @@
 //! alone (a term of the drive's own axis position or a constant, read
 //! without machine inputs), not by the exporter.
 
-use gantrycomp::app::pipeline;
 use gantrycomp::backend::export::{self, Report};
 use gantrycomp::backend::templates::Templates;
 use gantrycomp::backend::{self, RenderContext};
-use gantrycomp::core::machine::Machine;
 use gantrycomp::lower::RuntimePlan;
-use gantrycomp::model::ErrorModel;
 use gantrycomp::plan::{CompensationPlan, Source, Term};
 use gantrycomp_runtime::{Engine, PlanView};
 use gantrycomp_st_interp::{Program, Val};
 use gantrycomp_tests::controllers::twincat_nc;
-use gantrycomp_tests::{builtin, golden, random_plan, tc_source_st};
+use gantrycomp_tests::tc_source_st;
 use std::collections::BTreeMap;
-use std::path::Path;
 
-struct Case {
-    name: String,
-    machine: Machine,
-    model: ErrorModel,
-    plan: CompensationPlan,
-}
+use gantrycomp_tests::{export_cases, ExportCase as Case};
 
 /// The built-in machine (one and both directions), the golden machines
 /// and two random plans, exporting twincat-nc, with the plan's clamp and slew limit
@@ -39,40 +30,11 @@ struct Case {
 /// each sampled state is one cycle (the limits are supervision, not terms,
 /// and neither the tables nor the terms depend on them).
 fn cases() -> Vec<Case> {
-    let mut out = Vec::new();
-    let mut add = |name: &str, machine: &Machine, model: &ErrorModel, plan: &CompensationPlan| {
-        let mut machine = machine.clone();
-        machine.export.controllers = vec!["twincat-nc".into()];
-        let mut plan = plan.clone();
-        plan.limits.max_offset_um = 1e9;
-        plan.limits.max_step_um = 1e9;
-        out.push(Case {
-            name: name.into(),
-            machine,
-            model: model.clone(),
-            plan,
-        });
-    };
-    let b = builtin();
-    add("built-in", &b.machine, &b.model, &b.plan);
-    let bi = pipeline::load_and_plan(
-        None,
-        Some(
-            &Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("../out/paper-machine/sim/calibration-bidirectional.csv"),
-        ),
-    )
-    .unwrap();
-    assert!(bi.plan.direction_dependent());
-    add("built-in bidirectional", &bi.machine, &bi.model, &bi.plan);
-    for c in golden::cases() {
-        let p = golden::planned(&c);
-        add(&c.display().to_string(), &p.machine, &p.model, &p.plan);
-    }
-    // Random plans: products of two axes, direction tables, odd grids.
-    for seed in [3, 7] {
-        let (m, model, plan) = random_plan(seed);
-        add(&format!("random {seed}"), &m, &model, &plan);
+    let mut out = export_cases(&[3, 7]);
+    for c in &mut out {
+        c.machine.export.controllers = vec!["twincat-nc".into()];
+        c.plan.limits.max_offset_um = 1e9;
+        c.plan.limits.max_step_um = 1e9;
     }
     out
 }

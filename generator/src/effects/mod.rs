@@ -414,6 +414,15 @@ pub struct Design {
 }
 
 impl Design {
+    /// The fitted coefficient of column `label` (`coef` in column order),
+    /// if the design has that column.
+    pub fn coef_of(&self, coef: &[f64], label: &str) -> Option<f64> {
+        self.labels
+            .iter()
+            .position(|l| l == label)
+            .and_then(|j| coef.get(j).copied())
+    }
+
     /// The design without the columns that no point has.
     pub fn compact(mut self) -> Design {
         let mut used = vec![false; self.labels.len()];

@@ -269,14 +269,7 @@ impl Definition for Def {
             .map_or(ctx.machine.gantry.drive_centre_y_mm, |s| s.pos_mm[1]);
         // The skewed form's supports (its columns are −((1 − u)² − (1 − r)²)
         // and −(u² − r²), the file's form).
-        let support = |label: &str| {
-            design
-                .labels
-                .iter()
-                .position(|l| l == label)
-                .and_then(|j| coef.get(j).copied())
-                .unwrap_or(0.0)
-        };
+        let support = |label: &str| design.coef_of(coef, label).unwrap_or(0.0);
         vec![super::file::Compensation::Sag {
             sag_um,
             y0_mm,

@@ -117,13 +117,7 @@ impl Definition for Def {
         // where the runs give no c_d, C goes into β (below).
         // The file's form −k·(v − sign(v)·f_ref)/1000 + offset has
         // f_ref = 1000·β/k.
-        let coef_of = |label: &str| {
-            design
-                .labels
-                .iter()
-                .position(|l| l == label)
-                .and_then(|j| coef.get(j).copied())
-        };
+        let coef_of = |label: &str| design.coef_of(coef, label);
         let mut out = Vec::new();
         for l in &design.labels {
             let Ok(c) = l.parse::<crate::core::components::Component>() else {

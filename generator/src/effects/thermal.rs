@@ -370,13 +370,7 @@ impl Definition for Def {
         // The rate is known only as far as the data went: the plan holds it
         // there (a warm-up levels off, so holding errs less than going on).
         let seen_s = ctx.obs.iter().map(|o| o.time_s).fold(0.0, f64::max);
-        let coef_of = |label: &str| {
-            design
-                .labels
-                .iter()
-                .position(|l| l == label)
-                .and_then(|j| coef.get(j).copied())
-        };
+        let coef_of = |label: &str| design.coef_of(coef, label);
         let mut out = Vec::new();
         for l in design.labels.iter().filter(|l| !l.ends_with(" slope")) {
             let Ok(c) = l.parse::<Component>() else {

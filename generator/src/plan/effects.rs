@@ -200,13 +200,14 @@ pub(super) fn add_terms(
                     tau_s,
                     position_ref_mm,
                 } => {
-                    let table = plan.time_tables.len();
-                    plan.time_tables.push(warmup_table(drive, tau_s));
-                    let mut t = term(drive.component(), Source::TimeTable { table }, -um_per_m, e);
-                    t.lever = Some(Lever {
-                        axis: Some(master_of(drive)),
-                        offset_mm: -position_ref_mm,
-                    });
+                    let t = time_term(
+                        plan,
+                        drive,
+                        warmup_table(drive, tau_s),
+                        -um_per_m,
+                        position_ref_mm,
+                        e,
+                    );
                     vec![(slave_name(drive), t)]
                 }
                 Compensation::ThermalRate {
@@ -214,18 +215,14 @@ pub(super) fn add_terms(
                     um_per_m_per_h,
                     until_s: Some(until_s),
                 } => {
-                    let table = plan.time_tables.len();
-                    plan.time_tables.push(rate_table(drive, until_s));
-                    let mut t = term(
-                        drive.component(),
-                        Source::TimeTable { table },
+                    let t = time_term(
+                        plan,
+                        drive,
+                        rate_table(drive, until_s),
                         -um_per_m_per_h,
+                        0.0,
                         e,
                     );
-                    t.lever = Some(Lever {
-                        axis: Some(master_of(drive)),
-                        offset_mm: 0.0,
-                    });
                     vec![(slave_name(drive), t)]
                 }
                 Compensation::ThermalRate { until_s: None, .. } => return Err(effect_err(
@@ -376,6 +373,31 @@ fn warmup_table(drive: Drive, tau_s: f64) -> TimeTable {
         values,
         interp_bound: interp + tail,
     }
+}
+
+/// `table` added to the plan and the term `gain · (q − q_ref) · table(t_on)`
+/// of `drive` (q its master position, mm).
+fn time_term(
+    plan: &mut CompensationPlan,
+    drive: Drive,
+    table: TimeTable,
+    gain: f64,
+    position_ref_mm: f64,
+    e: &Compensation,
+) -> Term {
+    let index = plan.time_tables.len();
+    plan.time_tables.push(table);
+    let mut t = term(
+        drive.component(),
+        Source::TimeTable { table: index },
+        gain,
+        e,
+    );
+    t.lever = Some(Lever {
+        axis: Some(master_of(drive)),
+        offset_mm: -position_ref_mm,
+    });
+    t
 }
 
 /// The hours since power-on up to `until_s`, then held: two points, whose

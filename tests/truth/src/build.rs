@@ -222,10 +222,9 @@ pub fn build(spec: &CaseSpec, opts: Options) -> Campaign {
     let cal_points = points(&cal_runs, &climate, false);
     let real_points = points(&real_runs, &climate, true);
     size_effects(&mut effects, &mut truth, &real_points, sizing, &name);
-    if opts.effect_scale != 1.0 {
-        for e in effects.iter_mut() {
-            scale_effect(e, &mut truth, opts.effect_scale);
-        }
+    // Exact at 1: the default cases stay as they were.
+    for e in effects.iter_mut() {
+        scale_effect(e, &mut truth, opts.effect_scale);
     }
     // By contribution, largest first (a single effect stays where it is).
     let contribution: Vec<f64> = effects
