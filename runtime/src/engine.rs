@@ -206,6 +206,37 @@ impl<T: Real> PlanView<'_, T> {
         self.n_terms.1 != 0
     }
 
+    /// The segment of each master on its grid, once per cycle (all tables
+    /// of an axis share its grid), and one more that a master index masked
+    /// by 3 may read (validation keeps it below 3).
+    #[inline(always)]
+    fn segments(&self, q_mm: [T; AXES]) -> [Seg<T>; AXES + 1] {
+        let none = Seg {
+            i: 0,
+            f: T::ZERO,
+            h: T::ZERO,
+            out: false,
+        };
+        let mut seg = [none; AXES + 1];
+        for (((s, g), &q), pos) in seg
+            .iter_mut()
+            .zip(self.def.grids.iter())
+            .zip(q_mm.iter())
+            .zip(self.grid_positions.iter())
+        {
+            if g.len >= 2 {
+                // The equidistant case inline (the common one, a few
+                // instructions); a grid of positions searches out of line.
+                *s = if pos.is_empty() {
+                    segment(g, &[], q)
+                } else {
+                    segment_searched(g, pos, q)
+                };
+            }
+        }
+        seg
+    }
+
     /// The folded constants and the position-table terms without an input
     /// (the whole of a format-1 plan).
     #[inline]
@@ -216,20 +247,7 @@ impl<T: Real> PlanView<'_, T> {
         scratch: &mut [T; SCRATCH_SLOTS],
     ) -> ([T; MAX_SLAVES], bool) {
         let def = &self.def;
-        // Segment of each master, once per cycle: all tables of an axis share its grid.
-        let none = Seg {
-            i: 0,
-            f: T::ZERO,
-            h: T::ZERO,
-            out: false,
-        };
-        let seg_of = |k: usize| match (def.grids.get(k), q_mm.get(k)) {
-            (Some(g), Some(&q)) if g.len >= 2 => segment(g, self.grid_positions(k), q),
-            _ => none,
-        };
-        // One more than the axes: a master index masked by 3 needs no
-        // bounds check (validation keeps it below 3).
-        let seg = [seg_of(0), seg_of(1), seg_of(2), none];
+        let seg = self.segments(q_mm);
         let out_of_range = seg.iter().any(|s| s.out);
         let tables = self.tables.get(..def.tables.len()).unwrap_or(&[]);
         let read = |vals: &[T], s: &Seg<T>, interp: Interp, m: usize| {
@@ -287,6 +305,13 @@ impl<T: Real> PlanView<'_, T> {
         }
         (raw, out_of_range)
     }
+}
+
+/// [`segment`] on a grid of positions, out of line: its search would
+/// crowd the cycle's registers at every call site.
+#[inline(never)]
+fn segment_searched<T: Real>(g: &Grid<T>, positions: &[T], q: T) -> Seg<T> {
+    segment(g, positions, q)
 }
 
 /// The value of a table with values `vals` on grid `g` at segment `s`.
