@@ -266,7 +266,10 @@ impl<T: Real> PlanView<'_, T> {
             for (slot, t) in scratch.iter_mut().zip(tables) {
                 let m = t.master as usize & 3;
                 if let Some(s) = seg.get(m) {
-                    *slot = read(t.forward, s, t.interp, m);
+                    *slot = match t.linear.get(s.i..).and_then(|v| v.get(..2)) {
+                        Some(&[v0, v1]) => linear(v0, v1, s.f),
+                        _ => read_other(t.forward, s, t.interp, def.grids.get(m)),
+                    };
                 }
             }
         }
@@ -294,13 +297,13 @@ impl<T: Real> PlanView<'_, T> {
                 .get(t.table as usize & (MAX_TABLES - 1))
                 .copied()
                 .unwrap_or(T::ZERO);
+            let k = if t.plain {
+                t.a
+            } else {
+                t.a + t.b * levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO)
+            };
             if let Some(r) = raw.get_mut(t.slave as usize & (MAX_SLAVES - 1)) {
-                *r = if t.plain {
-                    *r + v * t.a
-                } else {
-                    let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
-                    *r + v * (t.a + t.b * lever)
-                };
+                *r = *r + v * k;
             }
         }
         (raw, out_of_range)
@@ -323,6 +326,12 @@ fn read_table<T: Real>(vals: &[T], s: &Seg<T>, interp: Interp, g: Option<&Grid<T
         (Interp::Linear, Some(&[v0, v1])) => linear(v0, v1, s.f),
         _ => evaluate(vals, g.map_or(0, |g| g.len as usize), interp, s),
     }
+}
+
+/// [`read_table`] out of line, for the tables that are not linear.
+#[inline(never)]
+fn read_other<T: Real>(vals: &[T], s: &Seg<T>, interp: Interp, g: Option<&Grid<T>>) -> T {
+    read_table(vals, s, interp, g)
 }
 
 /// Status word, one bit per condition of the last cycle (plus latches).

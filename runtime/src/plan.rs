@@ -418,6 +418,9 @@ pub const MAX_TABLE_TERMS: usize = 64;
 /// grid length of its master.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TableRt<'a, T> {
+    /// The forward values of a linear table, empty for another: the
+    /// cycle's fast read needs no look at the interpolation.
+    pub(crate) linear: &'a [T],
     pub(crate) forward: &'a [T],
     pub(crate) reverse: &'a [T],
     pub(crate) master: u8,
@@ -495,32 +498,35 @@ pub struct InputTerm<T> {
 /// A validated plan, compiled for the cycle: constant terms folded into
 /// per-slave linear forms `c0 + Σ c[k]·q[k]`, tables resolved to slices,
 /// table terms gathered per slave.
+// `repr(C)` in the order of use: the cycle's float loads reach the first
+// kilobyte of the view from its base without an address computation.
 #[derive(Debug, Clone, Copy)]
+#[repr(C)]
 pub struct PlanView<'a, T> {
-    pub(crate) def: PlanDef<'a, T>,
-    pub(crate) ext: PlanExt<'a, T>,
-    /// Positions of the non-equidistant grids (empty for equidistant ones).
-    pub(crate) grid_positions: [&'a [T]; AXES],
     /// Folded constant terms per slave: `[c0, cx, cy, cz]`.
     pub(crate) folded: [[T; 4]; MAX_SLAVES],
-    pub(crate) tables: [TableRt<'a, T>; MAX_TABLES],
-    pub(crate) table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
+    pub(crate) def: PlanDef<'a, T>,
+    /// Number of `table_terms` and of `input_terms` in use: the cycle runs
+    /// over all slaves' terms in one loop (each term names its slave).
+    pub(crate) n_terms: (u8, u8),
     /// Whether any table has a reverse-direction copy (fixed by the plan, so
     /// decided once here and not every cycle).
     pub(crate) direction_dependent: bool,
+    /// End of each slave's run of `input_terms`.
+    pub(crate) input_ends: [u8; MAX_SLAVES],
+    /// Positions of the non-equidistant grids (empty for equidistant ones).
+    pub(crate) grid_positions: [&'a [T]; AXES],
     /// The values (then slopes) of each periodic table, `len + 1` each.
     pub(crate) periodic_vals: [&'a [T]; MAX_PERIODIC],
     /// The values of each 2-D table.
     pub(crate) t2d_vals: [&'a [T]; MAX_TABLES_2D],
     /// The values of each time table.
     pub(crate) time_vals: [&'a [T]; MAX_TIME_TABLES],
+    pub(crate) ext: PlanExt<'a, T>,
+    pub(crate) tables: [TableRt<'a, T>; MAX_TABLES],
+    pub(crate) table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
     /// The terms with an input or a format-2 source, per slave in order.
     pub(crate) input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
-    /// End of each slave's run of `input_terms`.
-    pub(crate) input_ends: [u8; MAX_SLAVES],
-    /// Number of `table_terms` and of `input_terms` in use: the cycle runs
-    /// over all slaves' terms in one loop (each term names its slave).
-    pub(crate) n_terms: (u8, u8),
 }
 
 /// The terms of all slaves resolved at load.
@@ -776,6 +782,7 @@ fn resolve_tables<'a, T: Real>(
     def: &PlanDef<'a, T>,
 ) -> Result<[TableRt<'a, T>; MAX_TABLES], PlanError> {
     let mut tables = [TableRt {
+        linear: &[][..],
         forward: &[][..],
         reverse: &[][..],
         master: 0,
@@ -797,6 +804,11 @@ fn resolve_tables<'a, T: Real>(
             Some(start) => slice(start).ok_or(PlanError::Grid)?,
         };
         *rt = TableRt {
+            linear: if t.interp == Interp::Linear {
+                forward
+            } else {
+                &[]
+            },
             forward,
             reverse,
             master: t.master,
