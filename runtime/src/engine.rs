@@ -207,34 +207,42 @@ impl<T: Real> PlanView<'_, T> {
     }
 
     /// The segment of each master on its grid, once per cycle (all tables
-    /// of an axis share its grid), and one more that a master index masked
-    /// by 3 may read (validation keeps it below 3).
+    /// of an axis share its grid), as arrays with one more entry that a
+    /// master index masked by 3 may read (validation keeps it below 3).
     #[inline(always)]
-    fn segments(&self, q_mm: [T; AXES]) -> [Seg<T>; AXES + 1] {
-        let none = Seg {
-            i: 0,
-            f: T::ZERO,
-            h: T::ZERO,
+    fn segments(&self, q_mm: [T; AXES]) -> Segments<T> {
+        let mut segs = Segments {
+            i: [0; AXES + 1],
+            f: [T::ZERO; AXES + 1],
+            h: [T::ZERO; AXES + 1],
             out: false,
         };
-        let mut seg = [none; AXES + 1];
-        for (((s, g), &q), pos) in seg
-            .iter_mut()
-            .zip(self.def.grids.iter())
+        for (k, ((g, &q), pos)) in self
+            .def
+            .grids
+            .iter()
             .zip(q_mm.iter())
             .zip(self.grid_positions.iter())
+            .enumerate()
         {
-            if g.len >= 2 {
-                // The equidistant case inline (the common one, a few
-                // instructions); a grid of positions searches out of line.
-                *s = if pos.is_empty() {
-                    segment(g, &[], q)
-                } else {
-                    segment_searched(g, pos, q)
-                };
+            if g.len < 2 {
+                continue;
             }
+            // The equidistant case inline (the common one, a few
+            // instructions); a grid of positions searches out of line.
+            let s = if pos.is_empty() {
+                segment(g, &[], q)
+            } else {
+                segment_searched(g, pos, q)
+            };
+            if let (Some(i), Some(f), Some(h)) =
+                (segs.i.get_mut(k), segs.f.get_mut(k), segs.h.get_mut(k))
+            {
+                (*i, *f, *h) = (s.i, s.f, s.h);
+            }
+            segs.out |= s.out;
         }
-        seg
+        segs
     }
 
     /// The folded constants and the position-table terms without an input
@@ -247,30 +255,28 @@ impl<T: Real> PlanView<'_, T> {
         scratch: &mut [T; SCRATCH_SLOTS],
     ) -> ([T; MAX_SLAVES], bool) {
         let def = &self.def;
-        let seg = self.segments(q_mm);
-        let out_of_range = seg.iter().any(|s| s.out);
+        let segs = self.segments(q_mm);
+        let out_of_range = segs.out;
         let tables = self.tables.get(..def.tables.len()).unwrap_or(&[]);
-        let read = |vals: &[T], s: &Seg<T>, interp: Interp, m: usize| {
-            read_table(vals, s, interp, def.grids.get(m))
-        };
         if self.direction_dependent {
             for (slot, t) in scratch.iter_mut().zip(tables) {
                 let m = t.master as usize & 3;
-                let (Some(s), Some(&rev)) = (seg.get(m), reverse.get(m)) else {
-                    continue;
-                };
-                *slot = read(if rev { t.reverse } else { t.forward }, s, t.interp, m);
+                if let Some(&rev) = reverse.get(m) {
+                    let vals = if rev { t.reverse } else { t.forward };
+                    *slot = read_table(vals, &segs.at(m), t.interp, def.grids.get(m));
+                }
             }
         } else {
             // No table has a reverse copy: the direction is not looked up.
             for (slot, t) in scratch.iter_mut().zip(tables) {
                 let m = t.master as usize & 3;
-                if let Some(s) = seg.get(m) {
-                    *slot = match t.linear.get(s.i..).and_then(|v| v.get(..2)) {
-                        Some(&[v0, v1]) => linear(v0, v1, s.f),
-                        _ => read_other(t.forward, s, t.interp, def.grids.get(m)),
-                    };
-                }
+                let (Some(&i), Some(&f)) = (segs.i.get(m), segs.f.get(m)) else {
+                    continue;
+                };
+                *slot = match t.linear.get(i..).and_then(|v| v.get(..2)) {
+                    Some(&[v0, v1]) => linear(v0, v1, f),
+                    _ => read_other(t.forward, &segs.at(m), t.interp, def.grids.get(m)),
+                };
             }
         }
         let mut raw = [T::ZERO; MAX_SLAVES];
@@ -307,6 +313,29 @@ impl<T: Real> PlanView<'_, T> {
             }
         }
         (raw, out_of_range)
+    }
+}
+
+/// The segments of the masters in a cycle, as arrays (see
+/// [`PlanView::segments`]): segment index, fraction and length (mm) per
+/// master, and whether any master is outside its grid.
+struct Segments<T> {
+    i: [usize; AXES + 1],
+    f: [T; AXES + 1],
+    h: [T; AXES + 1],
+    out: bool,
+}
+
+impl<T: Real> Segments<T> {
+    /// The segment of master `m` (a zero one past the masters).
+    #[inline(always)]
+    fn at(&self, m: usize) -> Seg<T> {
+        Seg {
+            i: self.i.get(m).copied().unwrap_or(0),
+            f: self.f.get(m).copied().unwrap_or(T::ZERO),
+            h: self.h.get(m).copied().unwrap_or(T::ZERO),
+            out: false,
+        }
     }
 }
 
