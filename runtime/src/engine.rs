@@ -257,26 +257,17 @@ impl<T: Real> PlanView<'_, T> {
         let def = &self.def;
         let segs = self.segments(q_mm);
         let out_of_range = segs.out;
-        let tables = self.tables.get(..def.tables.len()).unwrap_or(&[]);
-        if self.direction_dependent {
-            for (slot, t) in scratch.iter_mut().zip(tables) {
+        let dd = self.direction_dependent;
+        // Only the tables that input terms read go into slots; the table
+        // terms read theirs where they use them.
+        if self.slot_tables != 0 {
+            let tables = self.tables.get(..def.tables.len()).unwrap_or(&[]);
+            for (k, (slot, t)) in scratch.iter_mut().zip(tables).enumerate() {
                 let m = t.master as usize & 3;
-                if let Some(&rev) = reverse.get(m) {
-                    let vals = if rev { t.reverse } else { t.forward };
+                if let (true, Some(&rev)) = (self.slot_tables >> k & 1 != 0, reverse.get(m)) {
+                    let vals = if dd && rev { t.reverse } else { t.forward };
                     *slot = read_table(vals, &segs.at(m), t.interp, def.grids.get(m));
                 }
-            }
-        } else {
-            // No table has a reverse copy: the direction is not looked up.
-            for (slot, t) in scratch.iter_mut().zip(tables) {
-                let m = t.master as usize & 3;
-                let (Some(&i), Some(&f)) = (segs.i.get(m), segs.f.get(m)) else {
-                    continue;
-                };
-                *slot = match t.linear.get(i..).and_then(|v| v.get(..2)) {
-                    Some(&[v0, v1]) => linear(v0, v1, f),
-                    _ => read_other(t.forward, &segs.at(m), t.interp, def.grids.get(m)),
-                };
             }
         }
         let mut raw = [T::ZERO; MAX_SLAVES];
@@ -290,19 +281,50 @@ impl<T: Real> PlanView<'_, T> {
             let [c0, cx, cy, cz] = *fold;
             *r = c0 + cx * qx + cy * qy + cz * qz;
         }
-        // Every slave's terms in one loop, in slave and term order: the same
-        // sums, in the same order, as one loop per slave. Validation keeps
-        // `table < MAX_TABLES`, `axis < 3` and `slave < MAX_SLAVES`: the
-        // masks change no index and spare the bounds checks.
+        // A plan with reverse tables looks up the direction of every read;
+        // one without does not look (a loop of its own).
+        if dd {
+            self.add_table_terms::<true>(&mut raw, &segs, reverse, levers);
+        } else {
+            self.add_table_terms::<false>(&mut raw, &segs, reverse, levers);
+        }
+        (raw, out_of_range)
+    }
+
+    /// Every slave's table terms added to `raw` in one loop, in slave and
+    /// term order: the same sums, in the same order, as one loop per slave.
+    /// With `DD` each read takes its master's direction from `reverse`.
+    /// Validation keeps `master < 3`, `table < MAX_TABLES`, `axis < 3` and
+    /// `slave < MAX_SLAVES`: the masks change no index and spare the bounds
+    /// checks.
+    #[inline(always)]
+    fn add_table_terms<const DD: bool>(
+        &self,
+        raw: &mut [T; MAX_SLAVES],
+        segs: &Segments<T>,
+        reverse: [bool; AXES],
+        levers: [T; AXES + 1],
+    ) {
         let terms = self
             .table_terms
             .get(..self.n_terms.0 as usize)
             .unwrap_or(&[]);
         for t in terms {
-            let v = scratch
-                .get(t.table as usize & (MAX_TABLES - 1))
-                .copied()
-                .unwrap_or(T::ZERO);
+            let m = t.master as usize & 3;
+            let (Some(&i), Some(&f)) = (segs.i.get(m), segs.f.get(m)) else {
+                continue;
+            };
+            let rev = DD && reverse.get(m).copied().unwrap_or(false);
+            // A linear table of the master's direction, else out of line.
+            let vals = match (rev, self.tables.get(t.table as usize & (MAX_TABLES - 1))) {
+                (true, Some(rt)) if rt.interp == Interp::Linear => rt.reverse,
+                (true, _) => &[],
+                (false, _) => t.values,
+            };
+            let v = match vals.get(i..).and_then(|v| v.get(..2)) {
+                Some(&[v0, v1]) => linear(v0, v1, f),
+                _ => self.read_other(t.table as usize, rev, m, segs),
+            };
             let k = if t.plain {
                 t.a
             } else {
@@ -312,7 +334,22 @@ impl<T: Real> PlanView<'_, T> {
                 *r = *r + v * k;
             }
         }
-        (raw, out_of_range)
+    }
+
+    /// Table `k` of master `m` in direction `rev` (its forward values for a
+    /// plan without reverse tables), out of line: the read of a table that
+    /// is not linear, or of a plan with reverse tables.
+    #[inline(never)]
+    fn read_other(&self, k: usize, rev: bool, m: usize, segs: &Segments<T>) -> T {
+        match self.tables.get(k) {
+            Some(t) => read_table(
+                if rev { t.reverse } else { t.forward },
+                &segs.at(m),
+                t.interp,
+                self.def.grids.get(m),
+            ),
+            None => T::ZERO,
+        }
     }
 }
 
@@ -355,12 +392,6 @@ fn read_table<T: Real>(vals: &[T], s: &Seg<T>, interp: Interp, g: Option<&Grid<T
         (Interp::Linear, Some(&[v0, v1])) => linear(v0, v1, s.f),
         _ => evaluate(vals, g.map_or(0, |g| g.len as usize), interp, s),
     }
-}
-
-/// [`read_table`] out of line, for the tables that are not linear.
-#[inline(never)]
-fn read_other<T: Real>(vals: &[T], s: &Seg<T>, interp: Interp, g: Option<&Grid<T>>) -> T {
-    read_table(vals, s, interp, g)
 }
 
 /// Status word, one bit per condition of the last cycle (plus latches).

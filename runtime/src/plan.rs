@@ -418,9 +418,6 @@ pub const MAX_TABLE_TERMS: usize = 64;
 /// grid length of its master.
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct TableRt<'a, T> {
-    /// The forward values of a linear table, empty for another: the
-    /// cycle's fast read needs no look at the interpolation.
-    pub(crate) linear: &'a [T],
     pub(crate) forward: &'a [T],
     pub(crate) reverse: &'a [T],
     pub(crate) master: u8,
@@ -430,15 +427,21 @@ pub(crate) struct TableRt<'a, T> {
 /// A table term resolved at load: `values[table] · (a + b·q[axis])`, with
 /// `axis` a valid index (a constant lever has `b = 0` and axis 0), added to
 /// slave `slave`. `plain` (`b = 0`, `a ≠ 0`) is read as `values[table] · a`:
-/// the same number, since `a + 0·q = a` for a finite `q` and `a ≠ 0`.
+/// the same number, since `a + 0·q = a` for a finite `q` and `a ≠ 0`. The
+/// term carries the forward values of its table when that is linear (empty
+/// otherwise) and its master, so that the cycle reads the table where the
+/// term uses it: the same value as a read into a slot first (a read is a
+/// pure function of the segment), without the slot's store and load.
 #[derive(Debug, Clone, Copy)]
-pub(crate) struct TableTerm<T> {
+pub(crate) struct TableTerm<'a, T> {
+    pub(crate) values: &'a [T],
+    pub(crate) a: T,
+    pub(crate) b: T,
     pub(crate) table: u8,
+    pub(crate) master: u8,
     pub(crate) axis: u8,
     pub(crate) slave: u8,
     pub(crate) plain: bool,
-    pub(crate) a: T,
-    pub(crate) b: T,
 }
 
 /// Slot of the first periodic table's value in a cycle's sources: the
@@ -514,6 +517,9 @@ pub struct PlanView<'a, T> {
     pub(crate) direction_dependent: bool,
     /// End of each slave's run of `input_terms`.
     pub(crate) input_ends: [u8; MAX_SLAVES],
+    /// Bit `k`: an input term reads position table `k` from its slot (the
+    /// only tables the cycle reads into slots).
+    pub(crate) slot_tables: u32,
     /// Positions of the non-equidistant grids (empty for equidistant ones).
     pub(crate) grid_positions: [&'a [T]; AXES],
     /// The values (then slopes) of each periodic table, `len + 1` each.
@@ -524,19 +530,24 @@ pub struct PlanView<'a, T> {
     pub(crate) time_vals: [&'a [T]; MAX_TIME_TABLES],
     pub(crate) ext: PlanExt<'a, T>,
     pub(crate) tables: [TableRt<'a, T>; MAX_TABLES],
-    pub(crate) table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
+    pub(crate) table_terms: [TableTerm<'a, T>; MAX_TABLE_TERMS],
     /// The terms with an input or a format-2 source, per slave in order.
     pub(crate) input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
 }
 
+// `PlanView::slot_tables` has a bit per table.
+const _: () = assert!(MAX_TABLES <= 32);
+
 /// The terms of all slaves resolved at load.
-struct ResolvedTerms<T> {
+struct ResolvedTerms<'a, T> {
     folded: [[T; 4]; MAX_SLAVES],
-    table_terms: [TableTerm<T>; MAX_TABLE_TERMS],
+    table_terms: [TableTerm<'a, T>; MAX_TABLE_TERMS],
     input_terms: [InputTerm<T>; MAX_INPUT_TERMS],
     input_ends: [u8; MAX_SLAVES],
     /// Table terms and input terms in use.
     n_terms: (u8, u8),
+    /// See [`PlanView::slot_tables`].
+    slot_tables: u32,
 }
 
 impl<'a, T: Real> PlanView<'a, T> {
@@ -552,7 +563,7 @@ impl<'a, T: Real> PlanView<'a, T> {
         let grid_positions = resolve_grids(&def)?;
         let tables = resolve_tables(&def)?;
         let (periodic_vals, t2d_vals, time_vals) = resolve_ext(&def, &ext)?;
-        let terms = resolve_terms(&def, &ext)?;
+        let terms = resolve_terms(&def, &ext, &tables)?;
         Ok(PlanView {
             def,
             ext,
@@ -566,6 +577,7 @@ impl<'a, T: Real> PlanView<'a, T> {
             time_vals,
             input_terms: terms.input_terms,
             input_ends: terms.input_ends,
+            slot_tables: terms.slot_tables,
             n_terms: terms.n_terms,
         })
     }
@@ -782,7 +794,6 @@ fn resolve_tables<'a, T: Real>(
     def: &PlanDef<'a, T>,
 ) -> Result<[TableRt<'a, T>; MAX_TABLES], PlanError> {
     let mut tables = [TableRt {
-        linear: &[][..],
         forward: &[][..],
         reverse: &[][..],
         master: 0,
@@ -804,11 +815,6 @@ fn resolve_tables<'a, T: Real>(
             Some(start) => slice(start).ok_or(PlanError::Grid)?,
         };
         *rt = TableRt {
-            linear: if t.interp == Interp::Linear {
-                forward
-            } else {
-                &[]
-            },
             forward,
             reverse,
             master: t.master,
@@ -928,19 +934,22 @@ fn resolve_ext<'a, T: Real>(
 /// c[k]·q[k]`, position-table terms without an input gathered with a valid
 /// lever axis, and the rest (an input, or a format-2 source) as
 /// [`InputTerm`]s.
-fn resolve_terms<T: Real>(
-    def: &PlanDef<'_, T>,
-    ext: &PlanExt<'_, T>,
-) -> Result<ResolvedTerms<T>, PlanError> {
+fn resolve_terms<'a, T: Real>(
+    def: &PlanDef<'a, T>,
+    ext: &PlanExt<'a, T>,
+    tables: &[TableRt<'a, T>; MAX_TABLES],
+) -> Result<ResolvedTerms<'a, T>, PlanError> {
     let mut r = ResolvedTerms {
         folded: [[T::ZERO; 4]; MAX_SLAVES],
         table_terms: [TableTerm {
+            values: &[],
+            a: T::ZERO,
+            b: T::ZERO,
             table: 0,
+            master: 0,
             axis: 0,
             slave: 0,
             plain: false,
-            a: T::ZERO,
-            b: T::ZERO,
         }; MAX_TABLE_TERMS],
         input_terms: [InputTerm {
             slave: 0,
@@ -953,6 +962,7 @@ fn resolve_terms<T: Real>(
         }; MAX_INPUT_TERMS],
         input_ends: [0u8; MAX_SLAVES],
         n_terms: (0, 0),
+        slot_tables: 0,
     };
     let mut n_table_terms = 0usize;
     let mut n_input_terms = 0usize;
@@ -978,17 +988,24 @@ fn resolve_terms<T: Real>(
             let axis = term.lever_axis().unwrap_or(0) as u8;
             let (slot, a, b) = match (term.source, input) {
                 (Source::Table(i), None) => {
+                    let rt = tables.get(i as usize).ok_or(PlanError::TableIndex)?;
                     let slot = r
                         .table_terms
                         .get_mut(n_table_terms)
                         .ok_or(PlanError::TooManyTerms)?;
                     *slot = TableTerm {
+                        values: if rt.interp == Interp::Linear {
+                            rt.forward
+                        } else {
+                            &[]
+                        },
+                        a: term.a,
+                        b: term.b,
                         table: i as u8,
+                        master: rt.master,
                         axis,
                         slave,
                         plain: term.b == T::ZERO && term.a != T::ZERO,
-                        a: term.a,
-                        b: term.b,
                     };
                     n_table_terms += 1;
                     continue;
@@ -1002,7 +1019,10 @@ fn resolve_terms<T: Real>(
                     }
                     continue;
                 }
-                (Source::Table(i), Some(_)) => (i as usize, term.a, term.b),
+                (Source::Table(i), Some(_)) => {
+                    r.slot_tables |= 1 << (i as u32 & 31);
+                    (i as usize, term.a, term.b)
+                }
                 (Source::Constant(v), Some(_)) => (SLOT_ONE, v * term.a, v * term.b),
                 (Source::Periodic(i), _) => (SLOT_PERIODIC + i as usize, term.a, term.b),
                 (Source::Table2d(i), _) => (SLOT_2D + i as usize, term.a, term.b),
