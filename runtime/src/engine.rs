@@ -185,14 +185,19 @@ impl<T: Real> Offsets<T> for PlanView<'_, T> {
                 .get(t.slot as usize & (SCRATCH_SLOTS - 1))
                 .copied()
                 .unwrap_or(T::ZERO);
-            let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
-            let xi = xs
-                .get(t.input as usize & (INPUT_SLOTS - 1))
-                .copied()
-                .unwrap_or(T::ZERO)
-                - t.r;
+            let d = if t.plain {
+                v * t.a
+            } else {
+                let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
+                let xi = xs
+                    .get(t.input as usize & (INPUT_SLOTS - 1))
+                    .copied()
+                    .unwrap_or(T::ZERO)
+                    - t.r;
+                v * (t.a + t.b * lever) * xi
+            };
             if let Some(r) = raw.get_mut(t.slave as usize & (MAX_SLAVES - 1)) {
-                *r = *r + v * (t.a + t.b * lever) * xi;
+                *r = *r + d;
             }
         }
         (raw, out)

@@ -496,6 +496,10 @@ pub struct InputTerm<T> {
     pub input: u8,
     /// Subtracted from the input: the temperature reference, °C (0 otherwise).
     pub r: T,
+    /// No input, no lever (`input` is [`INPUT_ONE`], `b = 0`, `a ≠ 0`): the
+    /// term is `src[slot] · a`, the same number as the general form (`a +
+    /// 0·q = a` for a finite `q`, and `· (1 − 0)` is exact).
+    pub plain: bool,
 }
 
 /// A validated plan, compiled for the cycle: constant terms folded into
@@ -640,7 +644,7 @@ impl<'a, T: Real> PlanView<'a, T> {
         for ((slot, p), vals) in p_slots
             .iter_mut()
             .zip(self.ext.periodic)
-            .zip(self.periodic_vals)
+            .zip(self.periodic_vals.iter())
         {
             let (v, o) = periodic_value(p, vals, at(p.master));
             *slot = v;
@@ -650,7 +654,7 @@ impl<'a, T: Real> PlanView<'a, T> {
         for ((slot, t), vals) in t2_slots
             .iter_mut()
             .zip(self.ext.tables_2d)
-            .zip(self.t2d_vals)
+            .zip(self.t2d_vals.iter())
         {
             let [a, b] = t.masters;
             let (v, o) = bilinear(t, vals, at(a), at(b));
@@ -661,7 +665,7 @@ impl<'a, T: Real> PlanView<'a, T> {
         for ((slot, t), vals) in time_slots
             .iter_mut()
             .zip(self.ext.time_tables)
-            .zip(self.time_vals)
+            .zip(self.time_vals.iter())
         {
             *slot = time_value(t, vals, t_on_s);
         }
@@ -959,6 +963,7 @@ fn resolve_terms<'a, T: Real>(
             b: T::ZERO,
             input: INPUT_ONE,
             r: T::ZERO,
+            plain: false,
         }; MAX_INPUT_TERMS],
         input_ends: [0u8; MAX_SLAVES],
         n_terms: (0, 0),
@@ -1049,6 +1054,7 @@ fn resolve_terms<'a, T: Real>(
                 b,
                 input,
                 r: r0,
+                plain: input == INPUT_ONE && b == T::ZERO && a != T::ZERO,
             };
             n_input_terms += 1;
         }
