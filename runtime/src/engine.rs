@@ -275,17 +275,13 @@ impl<T: Real> PlanView<'_, T> {
                 }
             }
         }
-        let mut raw = [T::ZERO; MAX_SLAVES];
         let [qx, qy, qz] = q_mm;
         let levers = [qx, qy, qz, T::ZERO];
-        for (r, fold) in raw
-            .iter_mut()
-            .zip(self.folded.iter())
-            .take(def.slaves.len())
-        {
-            let [c0, cx, cy, cz] = *fold;
-            *r = c0 + cx * qx + cy * qy + cz * qz;
-        }
+        // Every slot, without a count: the folded forms of the slots past
+        // the slaves are zero, and so are their sums at finite positions.
+        let mut raw = self
+            .folded
+            .map(|[c0, cx, cy, cz]| c0 + cx * qx + cy * qy + cz * qz);
         // A plan with reverse tables looks up the direction of every read;
         // one without does not look (a loop of its own).
         if dd {
