@@ -188,7 +188,7 @@ impl<T: Real> Offsets<T> for PlanView<'_, T> {
             let d = if t.plain {
                 v * t.a
             } else {
-                let lever = levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO);
+                let lever = lever_of(levers, t.axis);
                 let xi = xs
                     .get(t.input as usize & (INPUT_SLOTS - 1))
                     .copied()
@@ -329,7 +329,7 @@ impl<T: Real> PlanView<'_, T> {
             let k = if t.plain {
                 t.a
             } else {
-                t.a + t.b * levers.get(t.axis as usize & 3).copied().unwrap_or(T::ZERO)
+                t.a + t.b * lever_of(levers, t.axis)
             };
             if let Some(r) = raw.get_mut(t.slave as usize & (MAX_SLAVES - 1)) {
                 *r = *r + v * k;
@@ -374,6 +374,19 @@ impl<T: Real> Segments<T> {
             h: self.h.get(m).copied().unwrap_or(T::ZERO),
             out: false,
         }
+    }
+}
+
+/// The lever of axis `k` among `levers` (0 past the axes), by selection:
+/// the array need not be stored for a lookup that most cycles never make.
+#[inline(always)]
+fn lever_of<T: Real>(levers: [T; AXES + 1], k: u8) -> T {
+    let [qx, qy, qz, _] = levers;
+    match k {
+        0 => qx,
+        1 => qy,
+        2 => qz,
+        _ => T::ZERO,
     }
 }
 
