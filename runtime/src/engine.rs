@@ -71,7 +71,10 @@ pub trait Offsets<T: Real> {
     fn direction_dependent(&self) -> bool;
     /// Raw offsets (µm) at master positions `q` (finite) with the table
     /// directions `reverse`, and whether a master is outside its tables.
-    /// `scratch` holds one value per source slot ([`SCRATCH_SLOTS`]).
+    /// `scratch` holds one value per source slot ([`SCRATCH_SLOTS`]): the
+    /// cycle's working memory, whose content afterwards is no result (a
+    /// position table is read into its slot only where an input term takes
+    /// it from there).
     fn raw_offsets(
         &self,
         q: [T; AXES],

@@ -109,7 +109,11 @@ impl Offsets<f64> for Model<'_> {
                             ),
                             None => 1.0,
                         };
-                        t.gain * scratch[table] * lever * input
+                        // The runtime's own read of the table (the cycle's
+                        // scratch is its working memory, not a result).
+                        let m = self.view.def().tables[table].master as usize;
+                        let v = self.view.table_value(table, q[m], reverse[m]).0;
+                        t.gain * v * lever * input
                     }
                     _ => self.plan.term_um_at(t, &inputs),
                 };
