@@ -15,7 +15,7 @@
 //! `√(0.04·e² + σ²)` = 1.17σ, 63 %. Runs where the effect does not show
 //! (the truth shows each effect on a few components only) pull the shrink
 //! down towards 0, so the test asserts that no case gets worse and 50 % on
-//! the median of each kind (measured: 58 % reversal, 64.6 % sag, 66.2 %
+//! the median of each kind (measured: 54.4 % servo lag, 58 % reversal, 64.6 % sag, 66.2 %
 //! Abbe, 72.3 % racking, 76.5 % pitch, 80.5 % thermal, 8 cases each).
 
 // The outlier screen drops what it flags (as `--drop-outliers`), both plans
@@ -231,15 +231,13 @@ fn reversal_compensation_shrinks_the_held_out_residual() {
     check("reversal", CASES);
 }
 
-// Known defect of the diagnosis on half the runs (issue 20's note): since
-// the direction-signed part is a direction input (0 at rest), 8 cases give
-// a median held-out shrink of 54 %, but servo_lag-03 is −98 %: on half of
-// its runs the set keeps X1 alone with B0 ≈ 0.03 µm and a shared offset of
-// 1.22 µm, where the truth has B0 = 1.55 µm and no offset (on all runs the
-// diagnosis finds B0 and k of both drives). The compensation is right for
-// the parameters it gets; run it with `--ignored` to see the figures.
+// On half the runs of servo_lag-03 the X drives show only together (tool-
+// centre X at one feed and direction) and in EXX1 runs: per drive, X1 took
+// both drives' lag (−98 % held out). The servo lag's form with one gain for
+// both X drives is kept unless separate gains pay for their parameters:
+// 37.5 % there; median 54 % over the 8 cases, none worse (two find nothing
+// in their half: 0 %).
 #[test]
-#[ignore = "known defect: the diagnosis's servo-lag offset on half the runs of one case (see the comment)"]
 fn servo_lag_compensation_shrinks_the_held_out_residual() {
     check("servo_lag", CASES);
 }

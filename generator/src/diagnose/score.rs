@@ -82,7 +82,11 @@ pub(super) fn design_one(
     // gap instead.)
     let full = matches!(
         kind,
-        EffectKind::ThermalDrift | EffectKind::Racking | EffectKind::Sag | EffectKind::Abbe
+        EffectKind::ThermalDrift
+            | EffectKind::Racking
+            | EffectKind::Sag
+            | EffectKind::Abbe
+            | EffectKind::ServoLag
     );
     let d = if full {
         def.design(ctx, &mut Full { gls, quick })

@@ -27,6 +27,7 @@
 //! what is left.
 
 use super::{lsq, threshold, Gls, ALPHA};
+use crate::effects::servo_lag::components_of;
 use crate::effects::{Context, Definition, Design, EffectKind, Param, Rows};
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
@@ -344,11 +345,17 @@ fn without_shared_b0(design: &Design, set: &[Member]) -> Option<Design> {
         _ => return None,
     };
     let m = set.iter().find(|m| m.design.kind == other)?;
+    // A servo lag's column may stand for both X drives (`EXX1=EXX2`): it
+    // shares a drive's feature when it stands for that drive.
+    let overlap = |a: &str, b: &str| components_of(a).any(|x| components_of(b).any(|y| x == y));
     let shared = |label: &str| match design.kind {
-        EffectKind::Reversal => m.design.labels.iter().any(|l| *l == format!("{label} dir")),
+        EffectKind::Reversal => m.design.labels.iter().any(|l| {
+            l.strip_suffix(" dir")
+                .is_some_and(|src| overlap(src, label))
+        }),
         _ => label
             .strip_suffix(" dir")
-            .is_some_and(|c| m.design.labels.iter().any(|l| l == c)),
+            .is_some_and(|c| m.design.labels.iter().any(|l| overlap(l, c))),
     };
     let keep: Vec<bool> = design.labels.iter().map(|l| !shared(l)).collect();
     keep.iter().any(|k| !k).then(|| restrict(design, &keep))

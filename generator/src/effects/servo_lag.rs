@@ -34,7 +34,7 @@ pub struct Def;
 /// The texts of the report, the plot and `diagnose --help`.
 const TEXTS: Texts = Texts {
     name: "servo_lag",
-    what: "an error proportional to feed, signed by direction (residual following error), one gain per drive",
+    what: "an error proportional to feed, signed by direction (residual following error), one gain per drive (or one for both X drives)",
     shows: "a gap that grows with feed and flips with direction",
     parameters: "k, the lag of each drive, µm per m/min (positive: the carriage lags behind), and B0, its direction-signed offset at the reference feed, µm",
     remedy: "a residual following error: tune velocity feed-forward / Kv of the drive; a geometric table cannot follow the feed",
@@ -47,59 +47,65 @@ impl Definition for Def {
     fn texts(&self) -> &'static Texts {
         &TEXTS
     }
-    fn design(&self, ctx: &Context<'_>, _score: &mut super::Score<'_>) -> Option<Design> {
-        // The gap is −k·dir·feed relative to the static curve, less what
-        // the calibration absorbed at its own feed and direction: a
-        // pooled curve the mean of dir·feed over its values, curves per
-        // direction dir·feed_cal in each. A direction-signed offset per
-        // drive (the lag's reference need not be the calibration's, and
-        // friction adds one) is fitted with it.
-        let mut cols = super::Columns::default();
-        let mut rows = super::Rows::default();
-        for (i, o) in ctx.obs.iter().enumerate() {
-            for (c, w) in ctx.sources(i, &[Kind::Positioning], true) {
-                let cal = ctx.sources.get(&c);
-                let f_ref = cal.map_or(0.0, |s| s.dir_feed_reference(o.dir));
-                let d_ref = cal.map_or(0.0, |s| s.dir_reference());
-                let j = cols.col(c.name());
-                rows.push(j, w * (o.dir * o.feed_mm_min - f_ref) / 1000.0);
-                let j = cols.col(&format!("{} dir", c.name()));
-                rows.push(j, w * (o.dir - d_ref));
-            }
-            rows.end_row();
+    fn design(&self, ctx: &Context<'_>, score: &mut super::Score<'_>) -> Option<Design> {
+        // Two forms: a gain and a direction-signed offset per drive, and
+        // the two X drives of the gantry with one gain and one offset (one
+        // tuning for both, the common case). Runs that see the X drives
+        // only together (tool-centre X at one feed and direction) cannot
+        // tell their gains apart: per drive, one of them would take the
+        // other's lag. The tied form is kept unless the separate gains
+        // lower the gap by more than their two extra parameters cost
+        // (ln n each, the criterion of the set).
+        let per_drive = lag_design(ctx, false)?;
+        let both = [TIED_X.0, TIED_X.1]
+            .iter()
+            .all(|c| per_drive.labels.iter().any(|l| l == c));
+        if !both {
+            return Some(per_drive);
         }
-        super::any_entry(&rows).then(|| Design {
-            kind: EffectKind::ServoLag,
-            labels: cols.into_labels(),
-            rows,
-            chosen: Vec::new(),
-            form: String::new(),
-            nonlinear: 0,
-            subset: None,
-            detrend: false,
-            not_a_shape: true,
-        })
+        let Some(tied) = lag_design(ctx, true) else {
+            return Some(per_drive);
+        };
+        let ln_n = (ctx.obs.len().max(1) as f64).ln();
+        let bic = |score: &mut super::Score<'_>, d: &Design| {
+            score.score(d) - d.labels.len() as f64 * ln_n
+        };
+        if bic(score, &tied) >= bic(score, &per_drive) {
+            Some(tied)
+        } else {
+            Some(per_drive)
+        }
     }
     fn fitted(&self, design: &Design, coef: &[f64]) -> Vec<Param> {
+        // A tied column gives each X drive the same parameter.
         design
             .labels
             .iter()
             .zip(coef)
-            .map(|(l, c)| match l.strip_suffix(" dir") {
-                Some(src) => Param {
-                    name: "B0",
-                    of: Some(src.to_string()),
-                    value: 2.0 * c,
-                    unit: "µm",
-                    se: None,
-                },
-                None => Param {
-                    name: "k",
-                    of: Some(l.clone()),
-                    value: -c,
-                    unit: "µm per m/min",
-                    se: None,
-                },
+            .flat_map(|(l, c)| {
+                let (src, dir) = match l.strip_suffix(" dir") {
+                    Some(src) => (src, true),
+                    None => (l.as_str(), false),
+                };
+                components_of(src).map(move |of| {
+                    if dir {
+                        Param {
+                            name: "B0",
+                            of: Some(of.to_string()),
+                            value: 2.0 * c,
+                            unit: "µm",
+                            se: None,
+                        }
+                    } else {
+                        Param {
+                            name: "k",
+                            of: Some(of.to_string()),
+                            value: -c,
+                            unit: "µm per m/min",
+                            se: None,
+                        }
+                    }
+                })
             })
             .collect()
     }
@@ -119,10 +125,14 @@ impl Definition for Def {
         // f_ref = 1000·β/k.
         let coef_of = |label: &str| design.coef_of(coef, label);
         let mut out = Vec::new();
-        for l in &design.labels {
-            let Ok(c) = l.parse::<crate::core::components::Component>() else {
-                continue;
-            };
+        // The gain columns (a tied one stands for both X drives).
+        let gains = design.labels.iter().filter(|l| !l.ends_with(" dir"));
+        let drives = gains.flat_map(|l| {
+            components_of(l)
+                .filter_map(|c| c.parse::<crate::core::components::Component>().ok())
+                .map(move |c| (l, c))
+        });
+        for (l, c) in drives {
             let (Some(drive), Some(cv)) = (Drive::of_component(c), coef_of(l)) else {
                 continue;
             };
@@ -160,5 +170,117 @@ impl Definition for Def {
     }
     fn factor(&self, ctx: &Context<'_>, _design: &Design, i: usize) -> f64 {
         ctx.obs[i].dir * ctx.obs[i].feed_mm_min / 1000.0
+    }
+}
+
+/// The two X drives' positioning components, and the label of their tied
+/// column (`EXX1=EXX2`).
+const TIED_X: (&str, &str, &str) = ("EXX1", "EXX2", "EXX1=EXX2");
+
+/// The components a column label stands for: one, or the tied X drives.
+pub(crate) fn components_of(label: &str) -> impl Iterator<Item = &str> + '_ {
+    label.split('=')
+}
+
+/// The servo lag's design: a gain column (`dir·feed` relative to what the
+/// calibration absorbed) and a direction-signed column per drive, or with
+/// the two X drives on one pair of columns (`tied`).
+fn lag_design(ctx: &Context<'_>, tied: bool) -> Option<Design> {
+    // The gap is −k·dir·feed relative to the static curve, less what the
+    // calibration absorbed at its own feed and direction: a pooled curve
+    // the mean of dir·feed over its values, curves per direction
+    // dir·feed_cal in each. A direction-signed offset per drive (the lag's
+    // reference need not be the calibration's, and friction adds one) is
+    // fitted with it.
+    let mut cols = super::Columns::default();
+    let mut rows = super::Rows::default();
+    for (i, o) in ctx.obs.iter().enumerate() {
+        let mut x = [0.0; 2];
+        for (c, w) in ctx.sources(i, &[Kind::Positioning], true) {
+            let cal = ctx.sources.get(&c);
+            let f_ref = cal.map_or(0.0, |s| s.dir_feed_reference(o.dir));
+            let d_ref = cal.map_or(0.0, |s| s.dir_reference());
+            let (vk, vd) = (
+                w * (o.dir * o.feed_mm_min - f_ref) / 1000.0,
+                w * (o.dir - d_ref),
+            );
+            if tied && (c.name() == TIED_X.0 || c.name() == TIED_X.1) {
+                x[0] += vk;
+                x[1] += vd;
+                continue;
+            }
+            rows.push(cols.col(c.name()), vk);
+            rows.push(cols.col(&format!("{} dir", c.name())), vd);
+        }
+        if x != [0.0; 2] {
+            rows.push(cols.col(TIED_X.2), x[0]);
+            rows.push(cols.col(&format!("{} dir", TIED_X.2)), x[1]);
+        }
+        rows.end_row();
+    }
+    super::any_entry(&rows).then(|| Design {
+        kind: EffectKind::ServoLag,
+        labels: cols.into_labels(),
+        rows,
+        chosen: Vec::new(),
+        form: if tied {
+            "one lag for both X drives".into()
+        } else {
+            String::new()
+        },
+        nonlinear: 0,
+        subset: None,
+        detrend: false,
+        not_a_shape: true,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn design(labels: &[&str]) -> Design {
+        Design {
+            kind: EffectKind::ServoLag,
+            labels: labels.iter().map(|l| l.to_string()).collect(),
+            rows: super::super::Rows::default(),
+            chosen: Vec::new(),
+            form: String::new(),
+            nonlinear: 0,
+            subset: None,
+            detrend: false,
+            not_a_shape: true,
+        }
+    }
+
+    #[test]
+    fn a_tied_column_gives_both_x_drives_its_parameters() {
+        // Columns: the tied gain c = −k, the tied direction coefficient
+        // c_d = B0/2, and Y's gain alone.
+        let d = design(&["EXX1=EXX2", "EXX1=EXX2 dir", "EYY"]);
+        let p = Def.fitted(&d, &[-0.4, 0.75, -0.9]);
+        let got: Vec<(&str, String, f64)> = p
+            .iter()
+            .map(|p| (p.name, p.of.clone().unwrap_or_default(), p.value))
+            .collect();
+        assert_eq!(
+            got,
+            vec![
+                ("k", "EXX1".to_string(), 0.4),
+                ("k", "EXX2".to_string(), 0.4),
+                ("B0", "EXX1".to_string(), 1.5),
+                ("B0", "EXX2".to_string(), 1.5),
+                ("k", "EYY".to_string(), 0.9),
+            ]
+        );
+    }
+
+    #[test]
+    fn a_label_stands_for_its_components() {
+        assert_eq!(
+            components_of("EXX1=EXX2").collect::<Vec<_>>(),
+            ["EXX1", "EXX2"]
+        );
+        assert_eq!(components_of("EYY").collect::<Vec<_>>(), ["EYY"]);
     }
 }
