@@ -414,6 +414,23 @@ pub struct Design {
 }
 
 impl Design {
+    /// A design of a fixed linear form (no non-linear parameter, one row
+    /// per point, not detrended) of an effect that is no static shape
+    /// along the travel.
+    pub fn fixed(kind: EffectKind, labels: Vec<String>, rows: Rows) -> Design {
+        Design {
+            kind,
+            labels,
+            rows,
+            chosen: Vec::new(),
+            form: String::new(),
+            nonlinear: 0,
+            subset: None,
+            detrend: false,
+            not_a_shape: true,
+        }
+    }
+
     /// The fitted coefficient of column `label` (`coef` in column order),
     /// if the design has that column.
     pub fn coef_of(&self, coef: &[f64], label: &str) -> Option<f64> {

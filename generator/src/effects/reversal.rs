@@ -51,17 +51,7 @@ impl Definition for Def {
             let reference = ctx.sources.get(&c).map_or(0.0, |s| s.dir_reference());
             Some(ctx.obs[i].dir - reference)
         });
-        super::any_entry(&rows).then(|| Design {
-            kind: EffectKind::Reversal,
-            labels,
-            rows,
-            chosen: Vec::new(),
-            form: String::new(),
-            nonlinear: 0,
-            subset: None,
-            detrend: false,
-            not_a_shape: true,
-        })
+        super::any_entry(&rows).then(|| Design::fixed(EffectKind::Reversal, labels, rows))
     }
     fn fitted(&self, design: &Design, coef: &[f64]) -> Vec<Param> {
         design

@@ -218,20 +218,12 @@ fn lag_design(ctx: &Context<'_>, tied: bool) -> Option<Design> {
         }
         rows.end_row();
     }
-    super::any_entry(&rows).then(|| Design {
-        kind: EffectKind::ServoLag,
-        labels: cols.into_labels(),
-        rows,
-        chosen: Vec::new(),
-        form: if tied {
-            "one lag for both X drives".into()
-        } else {
-            String::new()
-        },
-        nonlinear: 0,
-        subset: None,
-        detrend: false,
-        not_a_shape: true,
+    super::any_entry(&rows).then(|| {
+        let mut d = Design::fixed(EffectKind::ServoLag, cols.into_labels(), rows);
+        if tied {
+            d.form = "one lag for both X drives".into();
+        }
+        d
     })
 }
 
@@ -240,17 +232,8 @@ mod tests {
     use super::*;
 
     fn design(labels: &[&str]) -> Design {
-        Design {
-            kind: EffectKind::ServoLag,
-            labels: labels.iter().map(|l| l.to_string()).collect(),
-            rows: super::super::Rows::default(),
-            chosen: Vec::new(),
-            form: String::new(),
-            nonlinear: 0,
-            subset: None,
-            detrend: false,
-            not_a_shape: true,
-        }
+        let labels = labels.iter().map(|l| l.to_string()).collect();
+        Design::fixed(EffectKind::ServoLag, labels, super::super::Rows::default())
     }
 
     #[test]
