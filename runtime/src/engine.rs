@@ -342,7 +342,7 @@ impl<T: Real> PlanView<'_, T> {
 
     /// Table `k` of master `m` in direction `rev` (its forward values for a
     /// plan without reverse tables), out of line: the read of a table that
-    /// is not linear, or of a plan with reverse tables.
+    /// is not linear.
     #[inline(never)]
     fn read_other(&self, k: usize, rev: bool, m: usize, segs: &Segments<T>) -> T {
         match self.tables.get(k) {

@@ -615,3 +615,103 @@ fn format2_table_values_equal_the_reference_bit_for_bit() {
     }
     assert!(n > 400, "{n} values");
 }
+
+/// One test of the generated TcUnit suite, read back from its text: the
+/// cycles it runs, the temperatures and the call it makes each cycle, and
+/// the offsets it expects afterwards.
+struct SuiteTest {
+    cycles: usize,
+    temps: Vec<(i64, f64)>,
+    args: Vec<(String, f64)>,
+    expected: Vec<(i64, f64, f64)>,
+}
+
+/// The number after `key` in `line` (up to `,`, `)`, `]`, `;` or a space).
+fn number_after(line: &str, key: &str) -> Option<f64> {
+    let rest = &line[line.find(key)? + key.len()..];
+    let end = rest.find([',', ')', ']', ';', ' ']).unwrap_or(rest.len());
+    rest[..end].trim().parse().ok()
+}
+
+fn suite_tests(suite: &str) -> Vec<SuiteTest> {
+    suite
+        .split("TEST('vector_")
+        .skip(1)
+        .map(|block| {
+            let block = &block[..block.find("TEST_FINISHED").unwrap()];
+            let mut t = SuiteTest {
+                cycles: 0,
+                temps: Vec::new(),
+                args: Vec::new(),
+                expected: Vec::new(),
+            };
+            for line in block.lines().map(str::trim) {
+                if line.starts_with("IF anCycles[") {
+                    t.cycles = number_after(line, "] < ").unwrap() as usize;
+                } else if let Some(i) = line.find(".aTemp_C[") {
+                    let k = number_after(&line[i..], "aTemp_C[").unwrap();
+                    t.temps.push((k as i64, number_after(line, ":= ").unwrap()));
+                } else if line.starts_with("afbComp[") && line.contains("(fQx") {
+                    let inner = &line[line.find('(').unwrap() + 1..line.rfind(')').unwrap()];
+                    for a in inner.split(", ") {
+                        let (n, v) = a.split_once(" := ").unwrap();
+                        t.args.push((n.to_string(), v.parse().unwrap()));
+                    }
+                } else if line.starts_with("AssertEquals_LREAL(") {
+                    let slave = number_after(line, "aOffset_um[").unwrap() as i64;
+                    t.expected.push((
+                        slave,
+                        number_after(line, "Expected := ").unwrap(),
+                        number_after(line, "Delta := ").unwrap(),
+                    ));
+                }
+            }
+            t
+        })
+        .collect()
+}
+
+/// The generated TcUnit suite passes against the generated block: every
+/// test, run in the interpreter as the suite runs it (its temperatures,
+/// its call, its number of cycles), gives the offsets the suite expects
+/// within its delta. The suite's expected values come from the runtime's
+/// engine over what the block computes; on plans with every kind of format
+/// 2 term, a position table times an input among them.
+#[test]
+fn the_tcunit_suite_of_format2_terms_holds_against_its_block() {
+    for (base, prefix) in [
+        (&builtin().plan, "Gantry"),
+        (&golden::case("small").plan, "Small"),
+        (&golden::case("wide").plan, "Wide"),
+    ] {
+        let plan = with_format2(base);
+        let files = gantrycomp_tests::st_files(&plan, prefix, Dialect::TwinCat);
+        let tests = suite_tests(&files[&format!("FB_{prefix}Comp_Test")]);
+        assert!(tests.len() >= 4, "{prefix}: {} tests read", tests.len());
+        let mut p = st_program(&plan, prefix, Dialect::TwinCat);
+        let fb = format!("FB_{prefix}Comp");
+        for (k, t) in tests.iter().enumerate() {
+            assert!(t.cycles > 0 && !t.expected.is_empty(), "{prefix} test {k}");
+            let mut f: Frame = p.instance(&fb).unwrap();
+            for _ in 0..t.cycles {
+                for &(i, v) in &t.temps {
+                    p.set_element(&mut f, "aTemp_C", i, Val::Real(v)).unwrap();
+                }
+                for (n, v) in &t.args {
+                    p.set(&mut f, n, Val::Real(*v)).unwrap();
+                }
+                p.call(&fb, &mut f).unwrap();
+            }
+            let Val::Arr(out) = p.get(&f, "aOffset_um").unwrap() else {
+                panic!()
+            };
+            for &(s, want, delta) in &t.expected {
+                let got = real(&out[s as usize]);
+                assert!(
+                    (got - want).abs() <= delta,
+                    "{prefix} test {k} slave {s}: block {got}, suite expects {want}"
+                );
+            }
+        }
+    }
+}

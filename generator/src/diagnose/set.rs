@@ -346,7 +346,8 @@ fn without_shared_b0(design: &Design, set: &[Member]) -> Option<Design> {
     };
     let m = set.iter().find(|m| m.design.kind == other)?;
     // A servo lag's column may stand for both X drives (`EXX1=EXX2`): it
-    // shares a drive's feature when it stands for that drive.
+    // shares a drive's feature when it stands for that drive (a reversal of
+    // one X drive thus takes the tied direction column of both).
     let overlap = |a: &str, b: &str| components_of(a).any(|x| components_of(b).any(|y| x == y));
     let shared = |label: &str| match design.kind {
         EffectKind::Reversal => m.design.labels.iter().any(|l| {

@@ -1,5 +1,5 @@
 //! Servo lag: a residual following error proportional to feed, signed by
-//! direction, with its own gain per drive.
+//! direction, with its own gain per drive, or one gain for both X drives.
 
 use super::{Context, Definition, Design, Drive, EffectKind, Forward, Param, State, Texts};
 use crate::core::components::Kind;
@@ -56,14 +56,16 @@ impl Definition for Def {
         // other's lag. The tied form is kept unless the separate gains
         // lower the gap by more than their two extra parameters cost
         // (ln n each, the criterion of the set).
-        let per_drive = lag_design(ctx, false)?;
+        // Compacted first: a column without entries (a drive seen only at
+        // the calibration's feed) is no column to tie or to pay for.
+        let per_drive = lag_design(ctx, false)?.compact();
         let both = [TIED_X.0, TIED_X.1]
             .iter()
             .all(|c| per_drive.labels.iter().any(|l| l == c));
         if !both {
             return Some(per_drive);
         }
-        let Some(tied) = lag_design(ctx, true) else {
+        let Some(tied) = lag_design(ctx, true).map(Design::compact) else {
             return Some(per_drive);
         };
         let ln_n = (ctx.obs.len().max(1) as f64).ln();

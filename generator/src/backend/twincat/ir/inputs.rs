@@ -109,9 +109,14 @@ impl rt::Offsets<f64> for WithTerms<'_> {
         for (r, s) in raw.iter_mut().zip(&self.plan.slaves) {
             for t in s.terms.iter().filter(|t| is_format2(t)) {
                 *r += match t.source {
-                    // A position table's value as the runtime evaluated it
-                    // (the block's `t<i>`), in its master's direction.
-                    Source::Table { table } => self.plan.term_product(t, scratch[table], &inputs),
+                    // A position table's value as the runtime reads it
+                    // (the block's `t<i>`), in its master's direction (the
+                    // cycle's scratch is its working memory, not a result).
+                    Source::Table { table } => {
+                        let m = self.view.def().tables[table].master as usize;
+                        let v = self.view.table_value(table, q[m], reverse[m]).0;
+                        self.plan.term_product(t, v, &inputs)
+                    }
                     _ => self.plan.term_um_at(t, &inputs),
                 };
             }
