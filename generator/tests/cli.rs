@@ -503,6 +503,56 @@ fn report_writes_a_page_with_every_figure_inline() {
     assert!(html.contains("ISO 230-2") && html.contains("fit-EXX1.svg"));
 }
 
+/// The paper's loop end to end, as the README runs it: the diagnosis of the
+/// bundled velocity data into an effects file, then the experiments with the
+/// plan that holds its terms. The non-delay improvement over the delayed
+/// loop must reach 90 % on every axis at every feed of both experiments;
+/// without the effect terms the X move at 6000 mm/min must not (the truth's
+/// X lag of 4.9 / 6.0 µm per m/min leaves about 22 µm there), or the test
+/// would not show the terms doing anything.
+#[test]
+fn the_papers_loop_compensates_every_axis_at_every_feed() {
+    let dir = scratch("paper-loop");
+    let effects = dir.join("effects.toml");
+    let o = run(&[
+        "diagnose",
+        "--calibration",
+        &format!("{DATA}/measurements.csv"),
+        "--measured",
+        &format!("{DATA}/velocity-dependence.csv"),
+        "--effects-out",
+        effects.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = json(&run(&[
+        "simulate",
+        "--effects",
+        effects.to_str().unwrap(),
+        "--format",
+        "json",
+        "--out",
+        dir.join("sim").to_str().unwrap(),
+    ]));
+    let rows: Vec<&Value> = v["experiments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["drive"] != "skew")
+        .collect();
+    // x-move and y-move at 1000–6000, the space move's three axes at
+    // 1000–3000 mm/min.
+    assert_eq!(rows.len(), 6 + 6 + 3 * 3);
+    for r in &rows {
+        let eta = r["improvement_effects_pct"].as_f64().unwrap();
+        assert!(eta >= 90.0, "{r}");
+    }
+    let x6000 = rows
+        .iter()
+        .find(|r| r["experiment"] == "x-move" && r["feed_mm_min"] == 6000.0)
+        .unwrap();
+    assert!(x6000["improvement_pct"].as_f64().unwrap() < 50.0, "{x6000}");
+}
+
 #[test]
 fn diagnose_finds_the_papers_velocity_dependence() {
     let cal = format!("{DATA}/measurements.csv");

@@ -237,13 +237,16 @@ mod tests {
         use crate::analysis::iso230::evaluate;
         use crate::input::Measurements;
         let (machine, model, plan) = bundled();
-        // Servo lag signed by direction (paper_truth_effects) plus a backlash
-        // of 6 µm on X1: the truth has a reversal the bundled data lacks.
+        // Servo lag of the X drives signed by direction (paper_truth_effects)
+        // plus a backlash of 6 µm on X1 and of 4 µm on Y: the truth has
+        // reversals the bundled data lack; Z has none.
         let mut effects = paper_truth_effects();
-        effects.push(Effect::from(crate::effects::Reversal {
-            drive: crate::effects::Drive::X1,
-            half_um: 3.0,
-        }));
+        for (drive, half_um) in [
+            (crate::effects::Drive::X1, 3.0),
+            (crate::effects::Drive::Y, 2.0),
+        ] {
+            effects.push(Effect::from(crate::effects::Reversal { drive, half_um }));
+        }
         let truth = Truth {
             model: &model,
             effects,
@@ -257,14 +260,14 @@ mod tests {
         let cal = bidirectional_calibration(&bundled, &machine, &truth, 3000.0, 3, &s);
         let cm = Measurements::from_bytes(cal.as_bytes(), std::path::Path::new("cal.csv")).unwrap();
         let cal_model = ErrorModel::fit(&cm, &machine).unwrap();
-        for c in [
-            Component::EXX1,
-            Component::EXX2,
-            Component::EYY,
-            Component::EZZ,
+        for (c, reverses) in [
+            (Component::EXX1, true),
+            (Component::EXX2, true),
+            (Component::EYY, true),
+            (Component::EZZ, false),
         ] {
             let d = cal_model.components[&c].directions.as_ref().unwrap();
-            assert!(d.significant, "{c}: {d:?}");
+            assert_eq!(d.significant, reverses, "{c}: {d:?}");
         }
         // X1: servo lag 4.9 µm/(m/min) × (3000 − 2000)/1000 plus the backlash 3 µm,
         // each signed by direction: forward −4.9 + 3, reverse +4.9 − 3 about the

@@ -81,27 +81,32 @@ impl Truth<'_> {
     }
 }
 
-/// The default truth effects of the built-in machine: a feed-dependent
-/// positioning error of each drive (relative to the 2000 mm/min of the
-/// calibration data), sized to the feed dependence of the paper's Table 9
-/// "no compensation" column (−4.9, −6.0, +1.75, −0.95 µm per 1000 mm/min).
+/// The default truth effects of the built-in machine: the feed-dependent
+/// positioning error of the two X drives (relative to the 2000 mm/min of the
+/// calibration data), sized to the slopes of the paper's Table 9 "no
+/// compensation" column over 1000–3000 mm/min (X1 −4.9, X2 −6.0 µm per
+/// 1000 mm/min; the text's −95.3 / −118.9 µm at 1000 / 6000 mm/min give X1
+/// −4.7).
+///
+/// Y and Z have none: the same column's Y (19.9, 25.4, 23.4 µm) and Z
+/// (−12.3, −14.6, −14.2 µm) are not monotonic in feed, and their
+/// least-squares slopes (+1.75 ± 2.2 and −0.95 ± 0.78 µm per 1000 mm/min,
+/// one degree of freedom) do not differ from zero; `diagnose` on those rows
+/// finds k = −1.75 ± 3.9 µm per m/min on EYY and writes nothing. A truth
+/// given an effect that no data show would test only that the loop cannot
+/// compensate what nobody measured.
 pub fn paper_truth_effects() -> Vec<Effect> {
     use crate::effects::Drive;
-    [
-        (Drive::X1, 4.9),
-        (Drive::X2, 6.0),
-        (Drive::Y, -1.75),
-        (Drive::Z, 0.95),
-    ]
-    .into_iter()
-    .map(|(drive, k)| {
-        Effect::from(ServoLag {
-            drive,
-            um_per_m_min: k,
-            reference_feed_mm_min: 2000.0,
+    [(Drive::X1, 4.9), (Drive::X2, 6.0)]
+        .into_iter()
+        .map(|(drive, k)| {
+            Effect::from(ServoLag {
+                drive,
+                um_per_m_min: k,
+                reference_feed_mm_min: 2000.0,
+            })
         })
-    })
-    .collect()
+        .collect()
 }
 
 #[cfg(test)]
@@ -137,10 +142,9 @@ mod tests {
             effects: paper_truth_effects(),
         };
         // An x-move at 3000 mm/min: X1 −4.9·(3000 − 2000)/1000, X2 −6.0·1;
-        // Y and Z stand (feed 0, direction +): −k·(0 − 2000)/1000 = 2k with
-        // k = −1.75 and 0.95.
+        // Y and Z, standing, have no lag.
         let e = truth.drive_errors_um([1200.0; 4], &x_move_state(3000.0, 1.0));
-        let want = [-4.9, -6.0, -3.5, 1.9];
+        let want = [-4.9, -6.0, 0.0, 0.0];
         for d in 0..4 {
             assert!((e[d] - want[d]).abs() < 1e-12, "drive {d}: {e:?}");
         }
@@ -166,7 +170,7 @@ mod tests {
             with.drive_errors_um(motor, &st),
             without.drive_errors_um(motor, &st),
         );
-        let want = [-4.9, -6.0, -3.5, 1.9];
+        let want = [-4.9, -6.0, 0.0, 0.0];
         for d in 0..4 {
             assert!((a[d] - b[d] - want[d]).abs() < 1e-12, "drive {d}");
         }
@@ -193,7 +197,7 @@ mod tests {
     fn the_tool_centre_is_where_the_drives_put_the_carriages() {
         // Effects alone, the saddle midway between the X drives (η = 0), no
         // tool offset: TX is the mean of the X drives' errors (−5.45 µm), TY
-        // and TZ the Y and Z drives' (−3.5, +1.9); the beam's yaw
+        // and TZ the Y and Z drives' (0); the beam's yaw
         // (1.1 µm over the drive spacing) moves nothing at η = 0 to 10⁻³ µm.
         let machine = Machine::builtin();
         let model = empty_model();
@@ -206,7 +210,7 @@ mod tests {
         let mut st = x_move_state(3000.0, 1.0);
         st.pos_mm = q;
         let t = truth.tool_error_um(&machine, q, [q[0], q[0], q[1], q[2]], &st);
-        let want = [-5.45, -3.5, 1.9];
+        let want = [-5.45, 0.0, 0.0];
         for a in 0..3 {
             assert!((t[a] - want[a]).abs() < 1e-3, "axis {a}: {t:?}");
         }
