@@ -6,12 +6,15 @@
 # effects_written floor_um, floor_um the RMS the plan of the same case built
 # without its effect (`--no-effect`: same machine, noise and states) leaves.
 # SCALE=K multiplies every effect (truth-campaigns --effect-scale; 1: the
-# suite's 3–10 × noise, 5: about the paper's servo lag).
+# suite's 3–10 × noise, 5: about the paper's servo lag). The lines also go to
+# OUT_DIR/cases.txt; judge_loop.py then prints the acceptance per kind (lines
+# starting with #) and the script exits 1 if a case fails it.
 G=${G:-$PWD/target/release/gantrycomp}; T=${T:-$PWD/target/release/truth-campaigns}
 root=${1:?usage: [SCALE=K] [CASES=N] [KINDS="racking sag"] tests/truth/loop_held_out.sh OUT_DIR (from the repository root, after cargo build --release -p gantrycomp -p gantrycomp-truth)}; cases=${CASES:-8}; scale=${SCALE:-1}
 # A fresh folder only: nothing of the caller's is ever removed.
 if [ -e "$root" ] && [ -n "$(ls -A "$root")" ]; then echo "$root is not empty" >&2; exit 2; fi
 mkdir -p "$root"
+here=$(cd "$(dirname "$0")" && pwd)
 for k in ${KINDS:-reversal servo_lag thermal_temp thermal_time pitch_fine racking sag abbe}; do
   $T --out "$root/$k" --cases "$cases" --kind "$k" --geometry varied --seed 1 --effect-scale "$scale" >/dev/null 2>&1
   $T --out "$root/$k-floor" --cases "$cases" --kind "$k" --geometry varied --seed 1 --effect-scale "$scale" --no-effect >/dev/null 2>&1
@@ -37,4 +40,6 @@ for k in ${KINDS:-reversal servo_lag thermal_temp thermal_time pitch_fine rackin
       nef=$(grep -c '^\[\[effect\]\]' work/e.toml 2>/dev/null)
       echo "$k $n $r0 $r1 $sig $bound $nef $fl" )
   done
-done
+done | tee "$root/cases.txt"
+# The acceptance per kind (tests/truth/judge_loop.py), exit 1 if a case fails.
+python3 "$here/judge_loop.py" "$root/cases.txt"
