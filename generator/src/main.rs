@@ -55,7 +55,7 @@ enum Command {
     /// Single-axis X and Y moves at the configured feeds and the space move
     /// X0 Y0 Z0 -> stroke end at 1000, 2000, 3000 mm/min, each with the three
     /// strategies, on a truth machine = fitted model + a feed-dependent
-    /// positioning error (the paper's Table 9 trend). Prints the end-point
+    /// positioning error of the X drives (the paper's Table 9 trend). Prints the end-point
     /// errors (µm) and writes results.csv, traces and SVG plots to
     /// out/<machine>/sim (or --out).
     Simulate(cli::simulate::Args),

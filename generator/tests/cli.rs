@@ -553,6 +553,72 @@ fn the_papers_loop_compensates_every_axis_at_every_feed() {
     assert!(x6000["improvement_pct"].as_f64().unwrap() < 50.0, "{x6000}");
 }
 
+/// `simulate --truth-effects`: the file's entries are the truth machine's
+/// effects. The paper's X lag written as a file gives the default run's
+/// numbers exactly; a Y lag nobody measured stays in the y-move's residual
+/// with either plan, at the size worked by hand; an entry the experiments
+/// cannot exercise is refused at its line.
+#[test]
+fn simulate_takes_the_truth_from_an_effects_file() {
+    let dir = scratch("truth-effects");
+    let lag = |drive: &str, k: f64| {
+        format!(
+            "\n[[effect]]\nkind = \"servo_lag\"\ndrive = \"{drive}\"\num_per_m_min = {k}\n\
+             reference_feed_mm_min = 2000.0\n"
+        )
+    };
+    let x = format!("format_version = 1\n{}{}", lag("x1", 4.9), lag("x2", 6.0));
+    let xy = format!("{x}{}", lag("y", -1.75));
+    let sim = |truth: Option<&str>, name: &str| {
+        let mut args = vec![
+            "simulate".to_string(),
+            "--format".into(),
+            "json".into(),
+            "--out".into(),
+            dir.join(name).to_str().unwrap().into(),
+        ];
+        if let Some(t) = truth {
+            let f = dir.join(format!("{name}.toml"));
+            std::fs::write(&f, t).unwrap();
+            args.extend(["--truth-effects".into(), f.to_str().unwrap().into()]);
+        }
+        let args: Vec<&str> = args.iter().map(String::as_str).collect();
+        json(&run(&args))["experiments"].clone()
+    };
+    assert_eq!(sim(None, "default"), sim(Some(&x), "x"));
+    let rows = sim(Some(&xy), "xy");
+    let y6000 = rows
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["experiment"] == "y-move" && r["feed_mm_min"] == 6000.0)
+        .unwrap();
+    // −k·(v − f_ref)/1000 with k = −1.75 µm per m/min at 6000 mm/min: +7.0 µm
+    // on top of the static residual (below 0.1 µm without the lag).
+    let nd = y6000["non_delay_um"].as_f64().unwrap();
+    assert!((nd - 7.0).abs() < 0.1, "{y6000}");
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "format_version = 1\n\n[[effect]]\nkind = \"abbe\"\nlever_mm = [0.0, 0.0, -100.0]\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "simulate",
+        "--truth-effects",
+        bad.to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("bad.toml:3") && err.contains("`kind`"),
+        "{err}"
+    );
+    assert!(!dir.join("bad").exists());
+}
+
 #[test]
 fn diagnose_finds_the_papers_velocity_dependence() {
     let cal = format!("{DATA}/measurements.csv");

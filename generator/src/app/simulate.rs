@@ -13,6 +13,7 @@ use crate::backend::OutputFile;
 use crate::core::error::Result;
 use crate::core::machine::Machine;
 use crate::core::plot::{svg, Series};
+use crate::effects::{Effect, Reversal, ServoLag};
 use crate::input::{Measurements, ReadOptions, Source};
 use crate::plan::CompensationPlan;
 use crate::sim::{
@@ -49,6 +50,11 @@ pub struct SimulateRequest<'a> {
     /// machine's `[effects] file`: the paper's experiments also run with
     /// the plan that holds its effect terms.
     pub effects: Option<&'a Path>,
+    /// An effects file whose entries are the truth machine's effects, in
+    /// place of [`paper_truth_effects`] (servo lag and reversal: what the
+    /// paper's experiments, at one temperature and on the calibrated
+    /// positions, exercise). Ignored with `no_effects`.
+    pub truth_effects: Option<&'a Path>,
 }
 
 /// One drift campaign: its scenario, settings and result per update strategy.
@@ -93,10 +99,10 @@ pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Si
     let (machine, plan) = (&planned.machine, &planned.plan);
     let truth = Truth {
         model: &planned.model,
-        effects: if req.no_effects {
-            Vec::new()
-        } else {
-            paper_truth_effects()
+        effects: match (req.no_effects, req.truth_effects) {
+            (true, _) => Vec::new(),
+            (false, Some(p)) => truth_effects(req.machine, machine, p)?,
+            (false, None) => paper_truth_effects(),
         },
     };
     let settings = SimSettings {
@@ -147,6 +153,68 @@ pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Si
         campaigns,
         written,
     })
+}
+
+/// The truth machine's effects from the effects file at `path` (which must
+/// belong to `machine`): each entry is the error the machine shows beyond
+/// its calibrated model, as for a plan, here put into the machine instead
+/// of taken out of the commands. A `servo_lag` entry becomes the truth's
+/// lag ([`ServoLag`]), which is the file's form on a moving axis; on an axis
+/// the move leaves standing it keeps the lag of the last direction relative
+/// to the reference feed, and the experiments report no such axis.
+fn truth_effects(
+    machine_path: Option<&Path>,
+    machine: &Machine,
+    path: &Path,
+) -> Result<Vec<Effect>> {
+    use crate::effects::file::Compensation;
+    let Some(file) = super::effects::load(machine_path, machine, Some(path))? else {
+        return Ok(Vec::new());
+    };
+    let at = |line: Option<u64>, key: &str, what: String| {
+        crate::core::error::Error::input(path, line, Some(key), what)
+    };
+    file.entries
+        .iter()
+        .map(|e| match e.effect {
+            Compensation::ServoLag { offset_um, .. } | Compensation::Reversal { offset_um, .. }
+                if offset_um != 0.0 =>
+            {
+                Err(at(
+                    e.line,
+                    "offset_um",
+                    format!(
+                        "a truth effect has no offset ({offset_um} µm here): an offset both \
+                         directions share is part of the calibrated curve; remove the key"
+                    ),
+                ))
+            }
+            Compensation::ServoLag {
+                drive,
+                um_per_m_min,
+                reference_feed_mm_min,
+                ..
+            } => Ok(Effect::from(ServoLag {
+                drive,
+                um_per_m_min,
+                reference_feed_mm_min,
+            })),
+            Compensation::Reversal { drive, b_um, .. } => Ok(Effect::from(Reversal {
+                drive,
+                half_um: b_um / 2.0,
+            })),
+            ref other => Err(at(
+                e.line,
+                "kind",
+                format!(
+                    "simulate's truth takes servo_lag and reversal entries, not {}: the \
+                     paper's experiments run at one temperature and time and on the \
+                     calibrated positions; remove the entry (`--effects` gives a plan its terms)",
+                    other.name()
+                ),
+            )),
+        })
+        .collect()
 }
 
 fn text_file(path: String, text: String) -> OutputFile {

@@ -22,7 +22,7 @@ pub struct Args {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Truth = fitted model only (no feed-dependent error).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "truth_effects")]
     pub no_effects: bool,
     /// Transport delay of the traditional closed loop, PLC cycles.
     #[arg(long, default_value_t = 2)]
@@ -44,6 +44,12 @@ pub struct Args {
     /// the plan that holds its effect terms (`non_delay_effects_um`).
     #[arg(long)]
     pub effects: Option<PathBuf>,
+    /// Effects file of the truth machine: its servo_lag and reversal
+    /// entries replace the default truth effects (the X drives' feed
+    /// dependence of the paper's Table 9), e.g. to see what an effect that
+    /// no measurement shows does to each strategy.
+    #[arg(long)]
+    pub truth_effects: Option<PathBuf>,
     #[command(flatten)]
     pub laser: LaserArgs,
 }
@@ -60,6 +66,7 @@ pub fn run(a: Args) -> Result<()> {
             drop_outliers: a.drop_outliers,
             force: a.force,
             effects: a.effects.as_deref(),
+            truth_effects: a.truth_effects.as_deref(),
         },
         &progress,
     )?;
