@@ -467,3 +467,40 @@ impl fmt::Display for Simulation {
         Ok(())
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::effects::Drive;
+
+    #[test]
+    fn truth_effects_take_a_reversal_as_half_its_value_and_a_lag_as_it_is() {
+        // B is the + run minus the − run: +B/2 moving forward, −B/2 back.
+        let dir = std::env::temp_dir().join(format!("gc-truth-effects-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("t.toml");
+        std::fs::write(
+            &path,
+            "format_version = 1\n\n[[effect]]\nkind = \"reversal\"\ndrive = \"y\"\nb_um = 6.0\n\n\
+             [[effect]]\nkind = \"servo_lag\"\ndrive = \"x2\"\num_per_m_min = 2.5\n\
+             reference_feed_mm_min = 1500.0\n",
+        )
+        .unwrap();
+        let got = truth_effects(None, &Machine::builtin(), &path).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        assert_eq!(
+            got,
+            vec![
+                Effect::from(Reversal {
+                    drive: Drive::Y,
+                    half_um: 3.0
+                }),
+                Effect::from(ServoLag {
+                    drive: Drive::X2,
+                    um_per_m_min: 2.5,
+                    reference_feed_mm_min: 1500.0
+                }),
+            ]
+        );
+    }
+}
