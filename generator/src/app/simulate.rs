@@ -13,6 +13,7 @@ use crate::backend::OutputFile;
 use crate::core::error::Result;
 use crate::core::machine::Machine;
 use crate::core::plot::{svg, Series};
+use crate::effects::file::{Compensation, EffectsFile};
 use crate::effects::{Effect, Reversal, ServoLag};
 use crate::input::{Measurements, ReadOptions, Source};
 use crate::plan::CompensationPlan;
@@ -155,24 +156,28 @@ pub fn simulate(req: &SimulateRequest<'_>, progress: &dyn Fn(&str)) -> Result<Si
     })
 }
 
-/// The truth machine's effects from the effects file at `path` (which must
-/// belong to `machine`): each entry is the error the machine shows beyond
-/// its calibrated model, as for a plan, here put into the machine instead
-/// of taken out of the commands. A `servo_lag` entry becomes the truth's
-/// lag ([`ServoLag`]), which is the file's form on a moving axis; on an axis
-/// the move leaves standing it keeps the lag of the last direction relative
-/// to the reference feed, and the experiments report no such axis.
+/// The truth machine's effects from the effects file at `path`, which must
+/// belong to `machine` (see [`truth_of`]).
 fn truth_effects(
     machine_path: Option<&Path>,
     machine: &Machine,
     path: &Path,
 ) -> Result<Vec<Effect>> {
-    use crate::effects::file::Compensation;
-    let Some(file) = super::effects::load(machine_path, machine, Some(path))? else {
-        return Ok(Vec::new());
-    };
+    match super::effects::load(machine_path, machine, Some(path))? {
+        Some(file) => truth_of(&file),
+        None => Ok(Vec::new()),
+    }
+}
+
+/// The truth machine's effects of an effects file: each entry is the error
+/// the machine shows beyond its calibrated model, as for a plan, here put
+/// into the machine instead of taken out of the commands. A `servo_lag` entry becomes the truth's
+/// lag ([`ServoLag`]), which is the file's form on a moving axis; on an axis
+/// the move leaves standing it keeps the lag of the last direction relative
+/// to the reference feed, and the experiments report no such axis.
+fn truth_of(file: &EffectsFile) -> Result<Vec<Effect>> {
     let at = |line: Option<u64>, key: &str, what: String| {
-        crate::core::error::Error::input(path, line, Some(key), what)
+        crate::core::error::Error::input(&file.path, line, Some(key), what)
     };
     file.entries
         .iter()
@@ -476,18 +481,14 @@ mod tests {
     #[test]
     fn truth_effects_take_a_reversal_as_half_its_value_and_a_lag_as_it_is() {
         // B is the + run minus the − run: +B/2 moving forward, −B/2 back.
-        let dir = std::env::temp_dir().join(format!("gc-truth-effects-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let path = dir.join("t.toml");
-        std::fs::write(
-            &path,
+        let file = EffectsFile::from_toml_str(
             "format_version = 1\n\n[[effect]]\nkind = \"reversal\"\ndrive = \"y\"\nb_um = 6.0\n\n\
              [[effect]]\nkind = \"servo_lag\"\ndrive = \"x2\"\num_per_m_min = 2.5\n\
              reference_feed_mm_min = 1500.0\n",
+            Path::new("t.toml"),
         )
         .unwrap();
-        let got = truth_effects(None, &Machine::builtin(), &path).unwrap();
-        std::fs::remove_dir_all(&dir).unwrap();
+        let got = truth_of(&file).unwrap();
         assert_eq!(
             got,
             vec![
